@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because VTK-backed PCL components (pulled in by some PCL configs) require it.
+project(endoproto VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(ENDOPROTO_BUILD_TESTS "Build the test suite" ON)
+option(ENDOPROTO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+add_compile_options(-Wall -Wextra)
+if(ENDOPROTO_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Eigen must be found in config mode before CGAL, whose FindEigen3 module defines no Eigen3::Eigen.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(ZLIB REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgcodecs imgproc)
+find_package(GDCM 3.0 REQUIRED)
+find_package(CGAL 5.5 REQUIRED)
+find_package(embree 3.13 REQUIRED)
+find_package(fcl 0.7 REQUIRED)
+find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search filters)
+
+add_subdirectory(formats)
+add_subdirectory(stages)
+
+if(ENDOPROTO_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()

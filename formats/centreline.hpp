@@ -1,0 +1,61 @@
+// Centreline: the duct's medial line as a graph of branches, in the project frame (LPS, mm).
+//
+// Nodes are the source (where the endoscope enters), bifurcations, and ends. Each branch runs
+// from one node to another as a polyline; consecutive branches share their node's position as
+// first/last point. A raw VMTK centreline (several polylines from one source, overlapping along
+// the trunk) reads as one branch per polyline with nodes merged at coincident end points.
+#pragma once
+
+#include <Eigen/Core>
+#include <string_view>
+#include <vector>
+
+namespace endoproto {
+
+struct CentrelinePoint {
+  Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
+  double radius_mm = 0.0;       // maximum inscribed sphere radius at this point
+  double arc_mm = 0.0;          // arc length from the source along the tree
+  Eigen::Vector3d tangent = Eigen::Vector3d::Zero();  // unit, pointing away from the source
+};
+
+enum class NodeKind { Source, Bifurcation, End };
+
+struct CentrelineNode {
+  Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
+  NodeKind kind = NodeKind::End;
+};
+
+struct CentrelineBranch {
+  std::vector<CentrelinePoint> points;  // from start_node towards end_node
+  int start_node = -1;                  // index into Centreline::nodes
+  int end_node = -1;
+};
+
+struct Centreline {
+  std::vector<CentrelineNode> nodes;
+  std::vector<CentrelineBranch> branches;
+
+  int source_node() const;  // index of the Source node, -1 if none
+  std::size_t point_count() const;
+};
+
+// Recomputes tangents (central differences, unit length) and arc length for every branch:
+// a branch's arc starts at its start node's arc (0 at the source, the parent branch's end arc
+// for a child branch).
+void recompute_arc_and_tangents(Centreline& c);
+
+// Rebuilds nodes from branch end points: end points closer than `merge_tolerance_mm` become one
+// node; the node of `source_hint` (the first branch's first point when negative) is the Source,
+// nodes met by three or more branch ends (or by the middle of a branch) are Bifurcations, others
+// Ends. Then recomputes arc lengths and tangents.
+void build_nodes(Centreline& c, double merge_tolerance_mm = 1e-3);
+
+// Throws FormatError(where, ...) on non-finite values, negative radii, empty branches, or node
+// indices out of range.
+void validate_centreline(const Centreline& c, std::string_view where);
+
+// LPS <-> RAS flip of every position and tangent.
+void convert_centreline_frame(Centreline& c, bool flip_xy);
+
+}  // namespace endoproto

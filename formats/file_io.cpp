@@ -1,0 +1,98 @@
+#include "formats/file_io.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+
+#include "formats/error.hpp"
+
+namespace endoproto {
+
+namespace fs = std::filesystem;
+
+std::string read_file_bytes(const fs::path& path, std::int64_t max_bytes) {
+  const std::string where = path.string();
+  std::error_code ec;
+  const auto status = fs::status(path, ec);
+  if (ec || !fs::exists(status)) fail(where, "", "no such file");
+  if (!fs::is_regular_file(status)) fail(where, "", "not a regular file");
+  const auto size = fs::file_size(path, ec);
+  if (ec) fail(where, "", "cannot read its size");
+  if (static_cast<std::int64_t>(size) > max_bytes)
+    fail(where, "", "file of " + std::to_string(size) + " bytes exceeds the limit of " +
+                        std::to_string(max_bytes) + " bytes");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(where, "", std::string("cannot open: ") + std::strerror(errno));
+  std::string bytes(size, '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(size));
+  if (in.gcount() != static_cast<std::streamsize>(size)) fail(where, "", "short read");
+  return bytes;
+}
+
+static fs::path temporary_beside(const fs::path& path) {
+  static std::atomic<unsigned> counter{0};
+  fs::path tmp = path;
+  tmp += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+  return tmp;
+}
+
+static void fsync_file(const fs::path& p, const std::string& where) {
+  const int fd = ::open(p.c_str(), O_RDONLY);
+  if (fd < 0) fail(where, "", std::string("cannot reopen temporary: ") + std::strerror(errno));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) fail(where, "", std::string("fsync failed: ") + std::strerror(err));
+}
+
+void write_file_atomic_with(const fs::path& path,
+                            const std::function<void(const fs::path& tmp)>& produce) {
+  const std::string where = path.string();
+  const fs::path tmp = temporary_beside(path);
+  try {
+    produce(tmp);
+    fsync_file(tmp, where);
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) fail(where, "", "cannot rename temporary into place: " + ec.message());
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw;
+  }
+}
+
+void write_file_atomic(const fs::path& path, std::string_view bytes) {
+  write_file_atomic_with(path, [&](const fs::path& tmp) {
+    const std::string where = path.string();
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (!f) fail(where, "", std::string("cannot create: ") + std::strerror(errno));
+    const size_t n = bytes.empty() ? 0 : std::fwrite(bytes.data(), 1, bytes.size(), f);
+    const int err = errno;
+    const bool ok = n == bytes.size() && std::fflush(f) == 0;
+    const int err2 = errno;
+    if (std::fclose(f) != 0 || !ok)
+      fail(where, "", std::string("write failed: ") + std::strerror(ok ? errno : (err2 ? err2 : err)));
+  });
+}
+
+std::string file_extension(const fs::path& path) {
+  std::string name = path.filename().string();
+  std::transform(name.begin(), name.end(), name.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  for (const char* compound : {".nii.gz", ".mrk.json", ".tar.gz"}) {
+    const std::string c(compound);
+    if (name.size() > c.size() && name.compare(name.size() - c.size(), c.size(), c) == 0) return c;
+  }
+  const auto dot = name.rfind('.');
+  if (dot == std::string::npos || dot == 0) return {};
+  return name.substr(dot);
+}
+
+}  // namespace endoproto

@@ -1,0 +1,46 @@
+# Every tests/<area>/test_<name>.cpp is one GoogleTest executable, discovered by ctest.
+# Test code finds the repository and the shared real data through these definitions.
+set(ENDOPROTO_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Folder holding vmtk-aorta/ (read-only real data)")
+
+function(endoproto_gtest source)
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARGN})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    ENDOPROTO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    ENDOPROTO_SHARED_DATA="${ENDOPROTO_SHARED_DATA_DIR}"
+    ENDOPROTO_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/tests DISCOVERY_TIMEOUT 60)
+endfunction()
+
+file(GLOB ENDOPROTO_FORMAT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/formats/test_*.cpp)
+foreach(t ${ENDOPROTO_FORMAT_TESTS})
+  endoproto_gtest(${t} endoproto_formats)
+endforeach()
+
+# Stage tests: tests/stages/<stage>/test_*.cpp link endoproto_<stage>.
+file(GLOB ENDOPROTO_STAGE_TEST_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stages/*)
+foreach(dir ${ENDOPROTO_STAGE_TEST_DIRS})
+  if(IS_DIRECTORY ${dir})
+    get_filename_component(stage ${dir} NAME)
+    file(GLOB stage_tests CONFIGURE_DEPENDS ${dir}/test_*.cpp)
+    foreach(t ${stage_tests})
+      endoproto_gtest(${t} endoproto_${stage} endoproto_formats)
+    endforeach()
+  endif()
+endforeach()
+
+# Peer tests: real third-party readers (python3-vtk9, python3-nibabel) read what we write.
+# Debian's interpreter is named explicitly: the peers are Debian packages, and a user's PATH may
+# put another python3 first.
+set(ENDOPROTO_PEER_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with vtk and nibabel")
+file(GLOB ENDOPROTO_PEER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/peers/test_*.py)
+foreach(t ${ENDOPROTO_PEER_TESTS})
+  get_filename_component(name ${t} NAME_WE)
+  add_test(NAME peer.${name} COMMAND ${ENDOPROTO_PEER_PYTHON} ${t}
+           --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --data ${ENDOPROTO_SHARED_DATA_DIR}
+           --work ${CMAKE_BINARY_DIR}/tests/peer-work/${name})
+endforeach()
