@@ -20,12 +20,22 @@ file(GLOB ENDOPROTO_FORMAT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/f
 foreach(t ${ENDOPROTO_FORMAT_TESTS})
   endoproto_gtest(${t} endoproto_formats)
 endforeach()
+# These tests write their fixtures with OpenCV and GDCM directly, whose headers endoproto_formats
+# keeps private.
+foreach(t test_slice_stack test_dicom_series)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE opencv_core opencv_imgcodecs gdcmMSFF)
+  endif()
+endforeach()
 
 # Stage tests: tests/stages/<stage>/test_*.cpp link endoproto_<stage>.
 file(GLOB ENDOPROTO_STAGE_TEST_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stages/*)
 foreach(dir ${ENDOPROTO_STAGE_TEST_DIRS})
   if(IS_DIRECTORY ${dir})
     get_filename_component(stage ${dir} NAME)
+    if(NOT TARGET endoproto_${stage})
+      continue()
+    endif()
     file(GLOB stage_tests CONFIGURE_DEPENDS ${dir}/test_*.cpp)
     foreach(t ${stage_tests})
       endoproto_gtest(${t} endoproto_${stage} endoproto_formats)

@@ -1,0 +1,144 @@
+#include "stages/simulate/dynamics.hpp"
+
+#include <cmath>
+
+namespace endoproto::sim {
+
+static Vec6 unit_axis(int k, double value) {
+  Vec6 s = Vec6::Zero();
+  s[k] = value;
+  return s;
+}
+
+void forward_kinematics(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
+                        const Eigen::VectorXd& qd) {
+  const int nb = model.dofs();
+  for (int b = 0; b < nb; ++b) {
+    Transform& X = data.X_parent[b];
+    Mat3 R_parent_body;  // body orientation in the parent frame
+    if (b == 0) {
+      R_parent_body.setIdentity();
+      X.r = Vec3(0, 0, q[0]);
+    } else {
+      const double cq = std::cos(q[b]), sq = std::sin(q[b]);
+      if (model.axis[b] == JointAxis::X)
+        R_parent_body << 1, 0, 0, 0, cq, -sq, 0, sq, cq;
+      else
+        R_parent_body << cq, 0, sq, 0, 1, 0, -sq, 0, cq;
+      X.r = Vec3(0, 0, model.length_m[b - 1]);
+    }
+    X.E = R_parent_body.transpose();
+
+    const Mat3& R_world_parent = b == 0 ? model.base_rotation : data.world_R[b - 1];
+    const Vec3& p_world_parent = b == 0 ? model.base_position_m : data.world_p[b - 1];
+    data.world_R[b] = R_world_parent * R_parent_body;
+    data.world_p[b] = p_world_parent + R_world_parent * X.r;
+
+    const Vec6 vJ = unit_axis(joint_axis_index(model, b), qd[b]);
+    if (b == 0) {
+      data.v[b] = vJ;  // the base frame is fixed
+      data.c[b].setZero();
+    } else {
+      data.v[b] = X.apply_motion(data.v[b - 1]) + vJ;
+      data.c[b] = cross_motion(data.v[b], vJ);
+    }
+  }
+}
+
+// Gravity enters as a fictitious upward acceleration of the fixed base (Featherstone 5.3).
+static Vec6 base_acceleration(const ChainModel& model) {
+  Vec6 a0 = Vec6::Zero();
+  a0.tail<3>() = -(model.base_rotation.transpose() * model.gravity_world);
+  return a0;
+}
+
+void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
+         const Eigen::VectorXd& qd, const Eigen::VectorXd& tau, bool prescribed_insertion,
+         double insertion_qdd) {
+  forward_kinematics(model, data, q, qd);
+  const int nb = model.dofs();
+  for (int b = 0; b < nb; ++b) {
+    data.IA[b] = model.spatial_inertia[b];
+    data.pA[b] = cross_force(data.v[b], model.spatial_inertia[b] * data.v[b]) - data.f_ext[b];
+  }
+  for (int b = nb - 1; b >= 0; --b) {
+    const int k = joint_axis_index(model, b);
+    data.U[b] = data.IA[b].col(k);
+    data.D[b] = data.U[b][k];
+    data.u[b] = tau[b] - data.pA[b][k];
+    if (b > 0) {
+      const Mat6 Ia = data.IA[b] - data.U[b] * data.U[b].transpose() / data.D[b];
+      const Vec6 pa = data.pA[b] + Ia * data.c[b] + data.U[b] * (data.u[b] / data.D[b]);
+      data.IA[b - 1] += data.X_parent[b].inertia_to_parent(Ia);
+      data.pA[b - 1] += data.X_parent[b].inverse_force(pa);
+    }
+  }
+  const Vec6 a_base = base_acceleration(model);
+  for (int b = 0; b < nb; ++b) {
+    const int k = joint_axis_index(model, b);
+    const Vec6 a_parent = b == 0 ? a_base : data.a[b - 1];
+    const Vec6 a_pre = data.X_parent[b].apply_motion(a_parent) + data.c[b];
+    if (b == 0 && prescribed_insertion) {
+      data.qdd[0] = insertion_qdd;
+      data.a[0] = a_pre + unit_axis(k, insertion_qdd);
+      // Force the drive supplies: S^T (IA a + pA) (Featherstone 9.2, hybrid dynamics).
+      data.tau[0] = (data.IA[0] * data.a[0] + data.pA[0])[k];
+      continue;
+    }
+    data.qdd[b] = (data.u[b] - data.U[b].dot(a_pre)) / data.D[b];
+    data.a[b] = a_pre + unit_axis(k, data.qdd[b]);
+  }
+}
+
+void rnea(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
+          const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd) {
+  forward_kinematics(model, data, q, qd);
+  const int nb = model.dofs();
+  const Vec6 a_base = base_acceleration(model);
+  for (int b = 0; b < nb; ++b) {
+    const int k = joint_axis_index(model, b);
+    const Vec6 a_parent = b == 0 ? a_base : data.a[b - 1];
+    data.a[b] = data.X_parent[b].apply_motion(a_parent) + data.c[b] + unit_axis(k, qdd[b]);
+    const Mat6& I = model.spatial_inertia[b];
+    data.f[b] = I * data.a[b] + cross_force(data.v[b], I * data.v[b]) - data.f_ext[b];
+  }
+  for (int b = nb - 1; b >= 0; --b) {
+    data.tau[b] = data.f[b][joint_axis_index(model, b)];
+    if (b > 0) data.f[b - 1] += data.X_parent[b].inverse_force(data.f[b]);
+  }
+}
+
+void crba(const ChainModel& model, ChainData& data) {
+  const int nb = model.dofs();
+  for (int b = 0; b < nb; ++b) data.Ic[b] = model.spatial_inertia[b];
+  for (int b = nb - 1; b > 0; --b) data.Ic[b - 1] += data.X_parent[b].inertia_to_parent(data.Ic[b]);
+  for (int i = 0; i < nb; ++i) {
+    // F = Ic_i S_i, carried down the chain to every ancestor j: M(i, j) = S_j^T F.
+    Vec6 F = data.Ic[i].col(joint_axis_index(model, i));
+    data.M(i, i) = F[joint_axis_index(model, i)];
+    for (int j = i; j > 0; --j) {
+      F = data.X_parent[j].inverse_force(F);
+      const double mij = F[joint_axis_index(model, j - 1)];
+      data.M(i, j - 1) = mij;
+      data.M(j - 1, i) = mij;
+    }
+  }
+}
+
+double kinetic_energy(const ChainModel& model, const ChainData& data) {
+  double e = 0.0;
+  for (int b = 0; b < model.dofs(); ++b)
+    e += 0.5 * data.v[b].dot(model.spatial_inertia[b] * data.v[b]);
+  return e;
+}
+
+double potential_energy(const ChainModel& model, const ChainData& data) {
+  double e = 0.0;
+  for (int b = 0; b < model.dofs(); ++b) {
+    const Vec3 com_world = data.world_p[b] + data.world_R[b] * model.com_m[b];
+    e -= model.mass_kg[b] * model.gravity_world.dot(com_world);
+  }
+  return e;
+}
+
+}  // namespace endoproto::sim

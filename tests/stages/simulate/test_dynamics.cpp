@@ -1,0 +1,189 @@
+// The chain's rigid-body dynamics checked against independent routes and analytic mechanics.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "stages/simulate/dynamics.hpp"
+#include "stages/simulate/integrators.hpp"
+
+using namespace endoproto::sim;
+
+namespace {
+
+// 10 mm steel-like links of 1 mm radius (about 0.25 g each), as MODELS.md sketches.
+ChainModel test_chain(int n, double radius = 1e-3) {
+  std::vector<double> lengths;
+  for (int i = 0; i < n; ++i) lengths.push_back(0.008 + 0.001 * (i % 5));
+  ChainModel m = make_cylinder_chain(lengths, radius, 0.0, 7900.0, 0.002);
+  m.gravity_world = Vec3(0.3, -9.81, 1.2);
+  m.base_rotation = Eigen::AngleAxisd(0.7, Vec3(1, 2, 0.5).normalized()).toRotationMatrix();
+  m.base_position_m = Vec3(0.01, -0.02, 0.03);
+  return m;
+}
+
+Eigen::VectorXd random_vector(std::mt19937& rng, int n, double scale) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  Eigen::VectorXd v(n);
+  for (int i = 0; i < n; ++i) v[i] = u(rng);
+  return v;
+}
+
+void random_external_forces(std::mt19937& rng, ChainData& d) {
+  std::uniform_real_distribution<double> u(-1e-3, 1e-3);
+  for (auto& f : d.f_ext)
+    for (int k = 0; k < 6; ++k) f[k] = u(rng);
+}
+
+}  // namespace
+
+TEST(ChainModel, CylinderMassAndInertiaAreAnalytic) {
+  double m;
+  Vec3 c;
+  Mat3 I;
+  cylinder_body(0.01, 0.001, 0.0, 7900.0, m, c, I);
+  const double m_expected = 7900.0 * std::numbers::pi * 1e-6 * 0.01;  // 0.248 g
+  EXPECT_NEAR(m, m_expected, 1e-15);
+  EXPECT_NEAR(c.z(), 0.005, 1e-15);
+  EXPECT_NEAR(I(2, 2), m_expected * 1e-6 / 2.0, 1e-20);
+  EXPECT_NEAR(I(0, 0), m_expected * (3e-6 + 1e-4) / 12.0, 1e-20);
+  // Hollow: the mass of the removed core is gone, Izz = m (r^2 + ri^2) / 2.
+  cylinder_body(0.01, 0.001, 0.0005, 7900.0, m, c, I);
+  EXPECT_NEAR(m, m_expected * 0.75, 1e-15);
+  EXPECT_NEAR(I(2, 2), m * (1e-6 + 0.25e-6) / 2.0, 1e-20);
+}
+
+TEST(Dynamics, AbaAgreesWithMassMatrixRoute) {
+  std::mt19937 rng(3);
+  for (int n : {1, 2, 5, 31}) {
+    const ChainModel model = test_chain(n);
+    ChainData d(model);
+    for (int trial = 0; trial < 5; ++trial) {
+      const Eigen::VectorXd q = random_vector(rng, model.dofs(), 1.0);
+      const Eigen::VectorXd qd = random_vector(rng, model.dofs(), 2.0);
+      const Eigen::VectorXd tau = random_vector(rng, model.dofs(), 1e-3);
+      random_external_forces(rng, d);
+      rnea(model, d, q, qd, Eigen::VectorXd::Zero(model.dofs()));
+      const Eigen::VectorXd bias = d.tau;
+      crba(model, d);
+      const Eigen::MatrixXd M = d.M;
+      const Eigen::VectorXd qdd_ref = M.ldlt().solve(tau - bias);
+      aba(model, d, q, qd, tau);
+      // Relative to the acceleration's scale; the mass matrix's condition number for 31 light
+      // links reaches about 1e6, so 1e-10 relative is near double rounding times that.
+      EXPECT_LT((d.qdd - qdd_ref).norm() / qdd_ref.norm(), 1e-10) << "n = " << n;
+      EXPECT_LT((M - M.transpose()).norm(), 1e-18);
+      EXPECT_GT(M.ldlt().vectorD().minCoeff(), 0.0);
+    }
+  }
+}
+
+TEST(Dynamics, InverseDynamicsInvertsForwardDynamics) {
+  std::mt19937 rng(5);
+  const ChainModel model = test_chain(12);
+  ChainData d(model);
+  const Eigen::VectorXd q = random_vector(rng, model.dofs(), 1.0);
+  const Eigen::VectorXd qd = random_vector(rng, model.dofs(), 2.0);
+  const Eigen::VectorXd tau = random_vector(rng, model.dofs(), 1e-3);
+  random_external_forces(rng, d);
+  aba(model, d, q, qd, tau);
+  const Eigen::VectorXd qdd = d.qdd;
+  rnea(model, d, q, qd, qdd);
+  EXPECT_LT((d.tau - tau).norm() / tau.norm(), 1e-10);
+}
+
+TEST(Dynamics, PrescribedInsertionReturnsTheDriveForce) {
+  std::mt19937 rng(9);
+  const ChainModel model = test_chain(7);
+  ChainData d(model);
+  const Eigen::VectorXd q = random_vector(rng, model.dofs(), 1.0);
+  const Eigen::VectorXd qd = random_vector(rng, model.dofs(), 2.0);
+  Eigen::VectorXd tau = random_vector(rng, model.dofs(), 1e-3);
+  aba(model, d, q, qd, tau, /*prescribed_insertion=*/true, 0.37);
+  EXPECT_DOUBLE_EQ(d.qdd[0], 0.37);
+  const Eigen::VectorXd qdd = d.qdd;
+  const double drive = d.tau[0];
+  // Free dynamics with that drive force must give back the same accelerations.
+  tau[0] = drive;
+  aba(model, d, q, qd, tau);
+  EXPECT_LT((d.qdd - qdd).norm() / qdd.norm(), 1e-10);
+}
+
+TEST(Dynamics, KineticEnergyEqualsHalfQdMQd) {
+  std::mt19937 rng(11);
+  const ChainModel model = test_chain(9);
+  ChainData d(model);
+  const Eigen::VectorXd q = random_vector(rng, model.dofs(), 1.0);
+  const Eigen::VectorXd qd = random_vector(rng, model.dofs(), 2.0);
+  forward_kinematics(model, d, q, qd);
+  crba(model, d);
+  EXPECT_NEAR(kinetic_energy(model, d), 0.5 * qd.dot(d.M * qd), 1e-14);
+}
+
+// One hanging link: a compound pendulum, T = 2 pi sqrt(I_pivot / (m g L/2)).
+TEST(Dynamics, SmallAnglePendulumPeriod) {
+  ChainModel model = make_cylinder_chain({0.01}, 0.001, 0.0, 7900.0, 0.002);
+  model.gravity_world = Vec3(0, 0, 9.81);  // base z points down
+  const double m = model.mass_kg[1], L = 0.01;
+  const double I_pivot = model.inertia_com[1](0, 0) + m * 0.25 * L * L;
+  const double period = 2.0 * std::numbers::pi * std::sqrt(I_pivot / (m * 9.81 * 0.5 * L));
+  ChainData d(model);
+  const int n = model.dofs();
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(2 * n);
+  y[1] = 1e-3;  // rad: the finite-amplitude correction theta0^2/16 is 6e-8
+  const Eigen::VectorXd tau = Eigen::VectorXd::Zero(n);
+  auto deriv = [&](double, const Eigen::VectorXd& s, Eigen::VectorXd& ds) {
+    aba(model, d, s.head(n), s.tail(n), tau, true, 0.0);
+    ds.head(n) = s.tail(n);
+    ds.tail(n) = d.qdd;
+  };
+  RungeKuttaWorkspace w(2 * n);
+  const double dt = period / 2000.0;
+  double t = 0, previous = y[1];
+  std::vector<double> crossings;  // downward zero crossings, linearly interpolated
+  while (crossings.size() < 6) {
+    rk4_step(deriv, t, dt, y, w);
+    t += dt;
+    if (previous > 0 && y[1] <= 0) crossings.push_back(t - dt * y[1] / (y[1] - previous));
+    previous = y[1];
+  }
+  const double measured = (crossings.back() - crossings.front()) / (crossings.size() - 1);
+  EXPECT_NEAR(measured / period, 1.0, 1e-3);
+  EXPECT_NEAR(measured / period, 1.0, 1e-5);  // what RK4 at 2000 steps per period really gives
+}
+
+// Five links, no damping, no contact, carriage held: total energy is conserved by the exact
+// dynamics, so RK4's drift over 10 s measures the solver.
+TEST(Dynamics, FiveLinkChainConservesEnergy) {
+  ChainModel model = make_cylinder_chain({0.01, 0.01, 0.01, 0.01, 0.01}, 0.001, 0.0, 7900.0, 0.002);
+  model.gravity_world = Vec3(0, -9.81, 0);  // across the chain: it swings in 3D
+  ChainData d(model);
+  const int n = model.dofs();
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(2 * n);
+  for (int i = 1; i < n; ++i) y[i] = 0.3 * ((i % 2) ? 1 : -1);
+  const Eigen::VectorXd tau = Eigen::VectorXd::Zero(n);
+  auto deriv = [&](double, const Eigen::VectorXd& s, Eigen::VectorXd& ds) {
+    aba(model, d, s.head(n), s.tail(n), tau, true, 0.0);
+    ds.head(n) = s.tail(n);
+    ds.tail(n) = d.qdd;
+  };
+  auto energy = [&](const Eigen::VectorXd& s) {
+    forward_kinematics(model, d, s.head(n), s.tail(n));
+    return kinetic_energy(model, d) + potential_energy(model, d);
+  };
+  // Energy scale: the swing's potential energy range (about m g L per link).
+  double scale = 0;
+  for (int b = 1; b < n; ++b) scale += model.mass_kg[b] * 9.81 * 0.01;
+  const double e0 = energy(y);
+  RungeKuttaWorkspace w(2 * n);
+  const double dt = 1e-4;
+  double worst = 0;
+  for (int step = 0; step < 100000; ++step) {
+    rk4_step(deriv, step * dt, dt, y, w);
+    if (step % 1000 == 0) worst = std::max(worst, std::abs(energy(y) - e0));
+  }
+  worst = std::max(worst, std::abs(energy(y) - e0));
+  EXPECT_LT(worst / scale, 1e-6) << "relative drift " << worst / scale;
+}
