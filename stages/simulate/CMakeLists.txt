@@ -1,3 +1,3 @@
-add_library(endoproto_simulate STATIC chain_model.cpp chain_data.cpp dynamics.cpp)
+add_library(endoproto_simulate STATIC chain_model.cpp chain_data.cpp dynamics.cpp sma_actuator.cpp)
 target_include_directories(endoproto_simulate PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_simulate PUBLIC endoproto_formats Eigen3::Eigen)
