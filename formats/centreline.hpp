@@ -40,22 +40,28 @@ struct Centreline {
   std::size_t point_count() const;
 };
 
-// Recomputes tangents (central differences, unit length) and arc length for every branch:
-// a branch's arc starts at its start node's arc (0 at the source, the parent branch's end arc
-// for a child branch).
+// Recomputes tangents (central differences between the nearest distinct neighbours, one-sided at
+// the ends, unit length; zero for a branch whose points all coincide) and arc length (mm) for
+// every branch: a branch's arc starts at its start node's arc (0 at the source, the parent
+// branch's end arc for a child branch, the parent's arc at that point for a branch starting on
+// the middle of another, within 1e-3 mm). Branches the source cannot reach start at 0.
 void recompute_arc_and_tangents(Centreline& c);
 
 // Rebuilds nodes from branch end points: end points closer than `merge_tolerance_mm` become one
-// node; the node of `source_hint` (the first branch's first point when negative) is the Source,
-// nodes met by three or more branch ends (or by the middle of a branch) are Bifurcations, others
-// Ends. Then recomputes arc lengths and tangents.
+// node. The node of the first branch's first point is the Source; nodes met by two or more
+// branch ends (two: a pass-through joint) or lying on the middle of another branch are
+// Bifurcations, others Ends. Only end points merge, so the overlapping trunks of a raw VMTK
+// centreline stay separate branches sharing the Source. Branches reached from the Source through
+// their end node are reversed, so every branch runs away from it. Then recomputes arc lengths and
+// tangents.
 void build_nodes(Centreline& c, double merge_tolerance_mm = 1e-3);
 
-// Throws FormatError(where, ...) on non-finite values, negative radii, empty branches, or node
-// indices out of range.
+// Throws FormatError(where, field, ...) on non-finite values, negative radii, branches with fewer
+// than 2 points, node indices out of range, or more than one Source; the field is a path such as
+// "branches[2].points[5].radius_mm".
 void validate_centreline(const Centreline& c, std::string_view where);
 
-// LPS <-> RAS flip of every position and tangent.
+// LPS <-> RAS flip (x and y negated) of every point position, tangent and node position.
 void convert_centreline_frame(Centreline& c, bool flip_xy);
 
 }  // namespace endoproto

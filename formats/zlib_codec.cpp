@@ -13,6 +13,11 @@ std::string inflate_bytes(std::string_view compressed, std::int64_t expected_siz
                           std::int64_t max_bytes, std::string_view where, std::string_view field) {
   if (expected_size > max_bytes)
     fail(where, field, "declared size " + std::to_string(expected_size) + " exceeds the limit");
+  // Deflate cannot expand data by more than about 1032:1, so a larger declared size is a lie
+  // that must not be allowed to commit memory.
+  if (expected_size > static_cast<std::int64_t>(compressed.size()) * 1032 + 1024)
+    fail(where, field, "declared size " + std::to_string(expected_size) + " bytes cannot come from " +
+                           std::to_string(compressed.size()) + " compressed bytes");
   z_stream zs{};
   // 32 + MAX_WBITS: automatic zlib/gzip header detection.
   if (inflateInit2(&zs, 32 + MAX_WBITS) != Z_OK) fail(where, field, "cannot initialise zlib");

@@ -4,9 +4,12 @@
 //   .csv       one row per point: branch,index,x_mm,y_mm,z_mm,radius_mm,arc_mm,tx,ty,tz
 //              with a "# frame: LPS" comment line
 //   .json      the whole graph (nodes with kinds, branches with points), with "frame"
-//   .mrk.json  3D Slicer markups (write only): one curve markup per branch, coordinateSystem
-// Frames: like meshes, a .vtp carries no reliable tag; VMTK files are RAS. CSV/JSON/mrk.json
-// record their frame and the reader honours it.
+//   .mrk.json  3D Slicer markups: one curve markup per branch, coordinateSystem, radius as the
+//              per-point measurement "Radius"; reading rebuilds nodes, arcs and tangents
+// Frames: like meshes, a .vtp carries no reliable tag; VMTK files are RAS. Our .vtp records its
+// frame as the field string array "SPACE" (as formats/vtk defines it), CSV/JSON/mrk.json record
+// theirs too, and the reader honours a recorded frame over options.file_frame.
+// Readers validate the result (validate_centreline) and refuse a file without branches.
 #pragma once
 
 #include <filesystem>
@@ -18,7 +21,7 @@
 namespace endoproto {
 
 struct CentrelineReadOptions {
-  Frame file_frame = Frame::LPS;  // for .vtp without a SPACE tag
+  Frame file_frame = Frame::LPS;  // for .vtp without a SPACE tag and .csv without a frame comment
   ReadLimits limits = default_limits();
 };
 

@@ -4,7 +4,15 @@
 // Frames: mesh files carry no reliable frame tag, so the caller says which frame the file is in
 // (VMTK, 3D Slicer models since 4.11 excepted, and most vascular tools write RAS; endoproto writes
 // LPS unless asked otherwise). Where a file carries a Slicer-style "SPACE=RAS"/"SPACE=LPS" tag
-// (STL header, PLY/OBJ comment, our .vtp field data "SPACE"), the tag wins over the option.
+// (STL header text or ascii "solid" line, PLY "comment SPACE=RAS", OBJ "# SPACE=RAS", .vtp
+// FieldData string array "SPACE" holding "RAS" or "LPS"), the tag wins over the option. Every
+// writer records the tag in that form.
+//
+// What each format keeps: STL positions only (binary as float32; corners at exactly equal
+// positions are welded into shared vertices when reading); PLY positions and normals as double,
+// face labels as face property "label"; OBJ positions and normals (kept when reading only if
+// they map one to one onto vertices); VTP everything (normals as the point array "Normals",
+// labels as cell data "FaceLabel"). Polygons are fan-triangulated, VTP triangle strips split.
 #pragma once
 
 #include <filesystem>
@@ -23,7 +31,8 @@ struct MeshReadOptions {
 
 struct MeshWriteOptions {
   Frame file_frame = Frame::LPS;  // frame to write the coordinates in; recorded as a tag
-  bool binary = true;             // STL/PLY binary, VTP zlib-compressed; false: ascii
+  bool binary = true;             // STL/PLY binary, VTP zlib-compressed; false: ascii (OBJ
+                                  // is always ascii). Ascii numbers round-trip doubles exactly.
 };
 
 SurfaceMesh read_mesh(const std::filesystem::path& path, const MeshReadOptions& options = {});

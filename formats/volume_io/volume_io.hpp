@@ -43,11 +43,25 @@ Volume read_nifti(const std::filesystem::path& path, const ReadLimits& limits = 
 void write_nifti(const std::filesystem::path& path, const Volume& v);
 Volume read_nrrd(const std::filesystem::path& path, const ReadLimits& limits = default_limits());
 void write_nrrd(const std::filesystem::path& path, const Volume& v, bool compress = true);
-// `pattern`: a folder (every .png/.tif/.tiff in it) or a glob such as "scan/slice_*.png".
+// `pattern`: a folder (every .png/.tif/.tiff in it, any letter case) or a glob such as
+// "scan/slice_*.png" (* and ? in the file name only; of its matches, only .png/.tif/.tiff files
+// are taken, and their content must be PNG or TIFF). Files are taken in natural order ("s2" before
+// "s10"), the pages of a multipage TIFF in page order. i = image column, j = image row, k = slice;
+// spacing and origin from `options`, identity direction. 8/16-bit unsigned, 16-bit signed and
+// 32-bit float grey slices keep their type; RGB slices are accepted only when R = G = B.
 Volume read_slice_stack(const std::filesystem::path& pattern, const VolumeReadOptions& options = {});
-// Writes one 16-bit (uint16/int16 data, int16 offset by 32768) or 8-bit PNG per k into `folder`,
-// named slice_0000.png ...; float32 volumes are refused (use a volume format).
+// Writes one 16-bit (uint16/int16 data) or 8-bit PNG per k into `folder` (created if needed), named
+// slice_0000.png ... (more digits past 10000 slices), each atomically. int16 is stored offset by
+// +32768, so reading the stack back gives uint16 = value + 32768. Geometry is not stored. Earlier
+// slice_NNNN.png files beyond the new depth are removed; other files are left alone. float32
+// volumes are refused (use a volume format).
 void write_slice_stack(const std::filesystem::path& folder, const Volume& v);
+// Every file in `folder` that GDCM parses as a single-frame grey image is a slice; other files are
+// skipped; all must share one SeriesInstanceUID, Rows/Columns, PixelSpacing and orientation.
+// Slices are ordered along the normal (row cosine x column cosine), which becomes k; i runs along
+// the row cosine, j along the column cosine; origin = first slice's ImagePositionPatient (DICOM is
+// LPS mm already). Uneven or tilted stacks are refused (tolerance: 0.01 mm or 1% of the spacing,
+// whichever is larger). RescaleSlope/Intercept other than 1/0 give float32 modality values.
 Volume read_dicom_series(const std::filesystem::path& folder, const ReadLimits& limits = default_limits());
 
 // True when `path` names something read_volume can read (used by endoproto-convert).

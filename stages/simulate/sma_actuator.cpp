@@ -69,6 +69,30 @@ double sma_temperature_rate(const SmaSpringParams& p, double T, double power_W) 
   return (P - p.convective_conductance_W_K() * (T - p.ambient_C)) / p.heat_capacity_J_K();
 }
 
+double sma_martensite_slope(const SmaSpringParams& p, const SmaPhaseState& s, double T) {
+  if (T > s.branch_T_C) {
+    const double g0 = g_heating(p, s.branch_T_C);
+    if (g0 <= 0.0 || T <= p.A_s_C || T >= p.A_f_C) return 0.0;
+    const double w = std::numbers::pi / (p.A_f_C - p.A_s_C);
+    return -s.branch_xi * 0.5 * w * std::sin(w * (T - p.A_s_C)) / g0;
+  }
+  if (T < s.branch_T_C) {
+    const double g0 = g_cooling(p, s.branch_T_C);
+    if (g0 <= 0.0 || T <= p.M_f_C || T >= p.M_s_C) return 0.0;
+    const double w = std::numbers::pi / (p.M_s_C - p.M_f_C);
+    return -(1.0 - s.branch_xi) * 0.5 * w * std::sin(w * (T - p.M_f_C)) / g0;
+  }
+  return 0.0;
+}
+
+double sma_temperature_rate(const SmaSpringParams& p, const SmaPhaseState& s, double T,
+                            double power_W) {
+  const double P = std::clamp(power_W, 0.0, p.max_power_W);
+  const double m = p.wire_mass_kg();
+  const double C = m * (p.specific_heat_J_kgK - p.latent_heat_J_kg * sma_martensite_slope(p, s, T));
+  return (P - p.convective_conductance_W_K() * (T - p.ambient_C)) / C;
+}
+
 double sma_force_N(const SmaSpringParams& p, double xi, double extension_m) {
   return p.stiffness_N_m(xi) * (extension_m - xi * p.residual_extension_m);
 }

@@ -1,7 +1,10 @@
 // Behavioural model of one shape-memory-alloy (NiTi) coil spring, after Liang & Rogers (1990)
 // for the phase kinetics and Ikuta et al. (1988) for the spring law.
 //
-//   heat balance   m_w c_p dT/dt = P - h A_w (T - T_amb),   P in [0, P_max] (cooling is passive)
+//   heat balance   m_w c_p dT/dt = P - h A_w (T - T_amb) + m_w L_h dxi/dt,   P in [0, P_max]
+//                  (cooling is passive; L_h the latent heat, absorbed as martensite turns into
+//                  austenite on heating and released on cooling: with dxi/dt = xi'(T) dT/dt it
+//                  is an effective heat capacity m_w (c_p + L_h |xi'(T)|) along the branch)
 //   phase          martensite fraction xi in [0, 1], a hysteretic function of T:
 //                    heating (A_s..A_f):  xi = xi_r * g_A(T) / g_A(T_r),
 //                                         g_A(T) = (1 + cos(pi (T - A_s) / (A_f - A_s))) / 2
@@ -29,6 +32,7 @@ struct SmaSpringParams {
   double M_f_C = 30.0, M_s_C = 40.0, A_s_C = 50.0, A_f_C = 65.0;
   double density_kg_m3 = 6450.0;
   double specific_heat_J_kgK = 837.0;
+  double latent_heat_J_kg = 0.0;  // L_h; 0 drops the term
   double convection_W_m2K = 400.0;
   double ambient_C = 37.0;
   double max_power_W = 0.5;
@@ -59,8 +63,15 @@ double sma_martensite_fraction(const SmaSpringParams& p, const SmaPhaseState& st
 // Advances the memory to temperature T (starting a new branch when the direction reverses).
 void sma_update_phase(const SmaSpringParams& p, SmaPhaseState& state, double T_C);
 
-// dT/dt for power P (clamped to [0, P_max]).
+// dT/dt for power P (clamped to [0, P_max]), without the latent heat.
 double sma_temperature_rate(const SmaSpringParams& p, double T_C, double power_W);
+
+// d xi / dT (1/K, <= 0) of the branch that `state` would follow to temperature T.
+double sma_martensite_slope(const SmaSpringParams& p, const SmaPhaseState& state, double T_C);
+
+// dT/dt with the latent heat of the transformation along the branch of `state`.
+double sma_temperature_rate(const SmaSpringParams& p, const SmaPhaseState& state, double T_C,
+                            double power_W);
 
 // Spring tension for extension delta (m) beyond the memorised length, at fraction xi.
 double sma_force_N(const SmaSpringParams& p, double xi, double extension_m);

@@ -82,6 +82,9 @@ TEST(Zlib, TruncatedCorruptAndOversizedStreamsAreErrors) {
   EXPECT_THROW(inflate_bytes(z, 1000, 1 << 30, "t", "d"), FormatError);   // longer than declared
   EXPECT_THROW(inflate_bytes(z, 200000, 1 << 30, "t", "d"), FormatError); // shorter than declared
   EXPECT_THROW(inflate_bytes(z, -1, 5000, "t", "d"), FormatError);        // over the limit
+  // A few bytes declaring a gigabyte: refused before any allocation (a deflate bomb bound).
+  EXPECT_THROW(inflate_bytes(z.substr(0, 50), std::int64_t{1} << 30, std::int64_t{1} << 32, "t", "d"),
+               FormatError);
   try {
     inflate_bytes("not a stream", -1, 1 << 20, "scan.mha", "ElementData");
     FAIL();

@@ -1,0 +1,63 @@
+// Penalty contact between the chain and the duct wall through the signed distance grid, as the
+// paper does: interaction points on each link's surface sample the grid; a point that has left
+// the lumen by depth delta = phi(p) > 0 feels a force back along -grad(phi):
+//   Kelvin-Voigt   f_n = max(0, k delta + c delta_dot)                       (the paper's model)
+//   Hunt-Crossley  f_n = max(0, k delta^p (1 + 1.5 alpha delta_dot))         (smooth at impact)
+// with delta_dot = grad(phi) . v_p, never pulling; and regularised Coulomb friction
+//   f_t = -mu f_n v_t / sqrt(|v_t|^2 + eps^2).
+// The grid is in LPS millimetres; the solver works in metres: world_m = world_mm / 1000.
+#pragma once
+
+#include <vector>
+
+#include "formats/distance_grid.hpp"
+#include "stages/simulate/chain_data.hpp"
+
+namespace endoproto::sim {
+
+enum class ContactLaw { KelvinVoigt, HuntCrossley };
+
+struct ContactParams {
+  ContactLaw law = ContactLaw::KelvinVoigt;
+  double stiffness_N_m = 500.0;        // k, per interaction point (Hunt-Crossley: N/m^p)
+  double damping_Ns_m = 0.5;           // c, per interaction point (Kelvin-Voigt)
+  double hunt_crossley_exponent = 1.5; // p
+  double hunt_crossley_alpha_s_m = 0.2;
+  double friction_coefficient = 0.1;   // mu
+  double friction_regularisation_m_s = 1e-3;  // eps
+  GridInterpolation interpolation = GridInterpolation::CatmullRom;
+  // The duct entry (world, m) and the insertion direction (unit, world). Points behind the entry
+  // plane, (p - entry_point) . entry_direction < 0, are still in the introducer outside the
+  // patient and feel no contact. A zero direction disables the test.
+  Vec3 entry_point_m = Vec3::Zero();
+  Vec3 entry_direction = Vec3::Zero();
+};
+
+struct InteractionPoint {
+  int body;     // 1..N
+  Vec3 local_m; // position in the body frame
+};
+
+// Rings of points on every link's cylindrical surface, at z = L (j + 1/2) / rings, with
+// `per_ring` points each, rings staggered by half a spacing; plus the head's distal rim and
+// tip centre, which meet the wall first when the chain advances.
+std::vector<InteractionPoint> make_interaction_points(const ChainModel& model, int rings_per_link,
+                                                      int points_per_ring);
+
+struct ContactSummary {
+  double total_normal_force_N = 0.0;
+  double max_normal_force_N = 0.0;      // largest single-point normal force
+  double max_penetration_m = 0.0;       // deepest delta over all points (0 when none)
+  int max_penetration_body = -1;
+  int active_points = 0;
+  std::vector<double> body_normal_force_N;  // per body (N + 1), sum of point normal forces
+};
+
+// Adds each point's contact force to data.f_ext (body frames) and fills `summary`. Needs
+// forward_kinematics for world poses and body velocities. Allocates nothing once
+// summary.body_normal_force_N has its size.
+void accumulate_contact_forces(const ChainModel& model, ChainData& data, const DistanceGrid& grid,
+                               const std::vector<InteractionPoint>& points,
+                               const ContactParams& params, ContactSummary& summary);
+
+}  // namespace endoproto::sim

@@ -1,0 +1,217 @@
+#include "stages/simulate/simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "stages/simulate/dynamics.hpp"
+
+namespace endoproto::sim {
+
+static std::string error_text(double t, int link, const std::string& cause) {
+  char head[96];
+  std::snprintf(head, sizeof head, "simulation diverged at t = %.6f s, link %d: ", t, link);
+  return head + cause;
+}
+
+SimulationError::SimulationError(double time_s, int link, const std::string& cause)
+    : std::runtime_error(error_text(time_s, link, cause)), time_s_(time_s), link_(link), cause_(cause) {}
+
+Simulation::Simulation(const SimulationModel& model, const SimulationOptions& options)
+    : model_(model), options_(options), n_(model.chain.n_links), nb_(model.chain.dofs()),
+      data_(model_.chain) {
+  model_.chain.gravity_world = options_.gravity_world;
+  const Eigen::Index ny = 2 * nb_ + 2 * n_;
+  rk_.resize(ny);
+  y_ = Eigen::VectorXd::Zero(ny);
+  for (int j = 1; j <= n_; ++j) {
+    y_[2 * nb_ + (j - 1)] = model_.sma[j].spring.ambient_C;
+    y_[2 * nb_ + n_ + (j - 1)] = model_.sma[j].spring.ambient_C;
+  }
+  q_.setZero(nb_);
+  qd_.setZero(nb_);
+  tau_.setZero(nb_);
+  phase1_.resize(static_cast<size_t>(nb_));
+  phase2_.resize(static_cast<size_t>(nb_));
+  for (int j = 1; j <= n_; ++j) {
+    // Below A_s after cooling through M_f: fully martensitic at body temperature.
+    phase1_[j] = sma_initial_state(model_.sma[j].spring.ambient_C, 1.0);
+    phase2_[j] = phase1_[j];
+  }
+  power1_.setZero(nb_);
+  power2_.setZero(nb_);
+  orders_.setZero(nb_);
+  integral_.setZero(nb_);
+  contact_.body_normal_force_N.assign(static_cast<size_t>(nb_), 0.0);
+  contact_scratch_.body_normal_force_N.assign(static_cast<size_t>(nb_), 0.0);
+  if (options_.grid) points_ = make_interaction_points(model_.chain, model_.rings_per_link, model_.points_per_ring);
+  for (double m : model_.chain.mass_kg) total_mass_ += m;
+  if (options_.base == BaseDrive::Speed) v_to_ = options_.insertion_speed_m_s;
+}
+
+void Simulation::set_joint_orders(const Eigen::VectorXd& orders_rad) {
+  orders_ = orders_rad;
+  servo_on_ = true;
+}
+
+void Simulation::set_passive() {
+  servo_on_ = false;
+  power1_.setZero();
+  power2_.setZero();
+  integral_.setZero();
+}
+
+void Simulation::set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
+  y_.head(nb_) = q;
+  y_.segment(nb_, nb_) = qd;
+  v_from_ = v_to_ = qd[0];
+  if (options_.base == BaseDrive::Speed) v_to_ = options_.insertion_speed_m_s;
+  t_from_ = time_;
+}
+
+double Simulation::temperature_C(int joint, int spring) const {
+  return y_[2 * nb_ + (spring == 1 ? 0 : n_) + (joint - 1)];
+}
+
+double Simulation::martensite_fraction(int joint, int spring) const {
+  return (spring == 1 ? phase1_ : phase2_)[joint].xi;
+}
+
+double Simulation::power_W(int joint, int spring) const {
+  return spring == 1 ? power1_[joint] : power2_[joint];
+}
+
+double Simulation::speed_command(double t, double* accel) const {
+  const double T = options_.insertion_ramp_s;
+  const double x = T > 0.0 ? (t - t_from_) / T : 1.0;
+  if (x >= 1.0 || x < 0.0) {
+    *accel = 0.0;
+    return x < 0.0 ? v_from_ : v_to_;
+  }
+  const double pi = std::numbers::pi;
+  *accel = (v_to_ - v_from_) * 0.5 * pi / T * std::sin(pi * x);
+  return v_from_ + (v_to_ - v_from_) * 0.5 * (1.0 - std::cos(pi * x));
+}
+
+void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt) {
+  q_ = y.head(nb_);
+  qd_ = y.segment(nb_, nb_);
+  const int iT1 = 2 * nb_, iT2 = 2 * nb_ + n_;
+  tau_[0] = options_.base == BaseDrive::Force ? options_.insertion_force_N : 0.0;
+  for (int j = 1; j <= n_; ++j) {
+    const JointParams& jp = model_.joints[j];
+    const SmaJointParams& sp = model_.sma[j];
+    const double th = q_[j], thd = qd_[j];
+    double tau = -jp.stiffness_Nm_rad * th - jp.damping_Nms_rad * thd;
+    if (th > jp.limit_rad) tau -= jp.limit_stiffness_Nm_rad * (th - jp.limit_rad);
+    else if (th < -jp.limit_rad) tau -= jp.limit_stiffness_Nm_rad * (th + jp.limit_rad);
+    const double T1 = y[iT1 + j - 1], T2 = y[iT2 + j - 1];
+    const double xi1 = sma_martensite_fraction(sp.spring, phase1_[j], T1);
+    const double xi2 = sma_martensite_fraction(sp.spring, phase2_[j], T2);
+    const double F1 = std::max(0.0, sma_force_N(sp.spring, xi1, sp.prestrain_m - sp.lever_arm_m * th));
+    const double F2 = std::max(0.0, sma_force_N(sp.spring, xi2, sp.prestrain_m + sp.lever_arm_m * th));
+    tau_[j] = tau + sp.lever_arm_m * (F1 - F2);
+    dydt[iT1 + j - 1] = sma_temperature_rate(sp.spring, phase1_[j], T1, power1_[j]);
+    dydt[iT2 + j - 1] = sma_temperature_rate(sp.spring, phase2_[j], T2, power2_[j]);
+  }
+
+  for (auto& f : data_.f_ext) f.setZero();
+  if (options_.grid) {
+    forward_kinematics(model_.chain, data_, q_, qd_);
+    // Intermediate stages need the forces only; the summary describes the step's start.
+    accumulate_contact_forces(model_.chain, data_, *options_.grid, points_, model_.contact,
+                              stage_ == 0 ? contact_ : contact_scratch_);
+  }
+
+  double accel = 0.0;
+  bool prescribed = true;
+  if (options_.base == BaseDrive::Speed) speed_command(t, &accel);
+  else if (options_.base == BaseDrive::Force) prescribed = false;
+  aba(model_.chain, data_, q_, qd_, tau_, prescribed, accel);
+  if (stage_ == 0) {
+    drive_force_ = prescribed ? data_.tau[0] : tau_[0];
+    kinetic_energy_ = kinetic_energy(model_.chain, data_);
+  }
+  dydt.head(nb_) = qd_;
+  dydt.segment(nb_, nb_) = data_.qdd;
+  ++stage_;
+}
+
+void Simulation::update_servo() {
+  if (!servo_on_) return;
+  const double dt = options_.dt_s;
+  for (int j = 1; j <= n_; ++j) {
+    const double pmax = model_.sma[j].spring.max_power_W;
+    const double e = orders_[j] - y_[j];
+    const double u = model_.servo.kp_W_rad * e + model_.servo.ki_W_rad_s * integral_[j];
+    power1_[j] = std::clamp(u, 0.0, pmax);
+    power2_[j] = std::clamp(-u, 0.0, pmax);
+    const bool winding = (u >= pmax && e > 0.0) || (u <= -pmax && e < 0.0);
+    if (!winding) integral_[j] += e * dt;
+  }
+}
+
+void Simulation::check_state() {
+  const Eigen::Index ny = y_.size();
+  for (Eigen::Index i = 0; i < ny; ++i) {
+    if (std::isfinite(y_[i])) continue;
+    int link = -1;
+    const char* what = "temperature";
+    if (i < nb_) { link = static_cast<int>(i); what = "position"; }
+    else if (i < 2 * nb_) { link = static_cast<int>(i - nb_); what = "velocity"; }
+    else if (i < 2 * nb_ + n_) link = static_cast<int>(i - 2 * nb_ + 1);
+    else link = static_cast<int>(i - 2 * nb_ - n_ + 1);
+    throw SimulationError(time_, link, std::string("non-finite ") + what);
+  }
+}
+
+void Simulation::step() {
+  const double dt = options_.dt_s;
+  update_servo();
+  stage_ = 0;
+  auto f = [this](double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt) { derivative(t, y, dydt); };
+  if (options_.integrator == Integrator::RK2) rk2_step(f, time_, dt, y_, rk_);
+  else rk4_step(f, time_, dt, y_, rk_);
+
+  // Checks on the state at the step's start (recorded by the first stage).
+  const double ke_limit = 0.5 * total_mass_ * options_.max_speed_m_s * options_.max_speed_m_s;
+  if (!(kinetic_energy_ <= ke_limit)) {
+    int worst = 0;
+    double e_worst = -1.0;
+    for (int b = 0; b < nb_; ++b) {
+      const double e = 0.5 * data_.v[b].dot(model_.chain.spatial_inertia[b] * data_.v[b]);
+      if (e > e_worst) { e_worst = e; worst = b; }
+    }
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "kinetic energy %.3g J exceeds %.3g J (the chain at %g m/s)",
+                  kinetic_energy_, ke_limit, options_.max_speed_m_s);
+    throw SimulationError(time_, worst, buf);
+  }
+  if (options_.grid && contact_.max_penetration_m > model_.chain.link_radius_m) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "penetration %.3f mm deeper than the link radius %.3f mm",
+                  contact_.max_penetration_m * 1e3, model_.chain.link_radius_m * 1e3);
+    throw SimulationError(time_, contact_.max_penetration_body, buf);
+  }
+
+  time_ += dt;
+  ++steps_;
+  check_state();
+  for (int j = 1; j <= n_; ++j) {
+    sma_update_phase(model_.sma[j].spring, phase1_[j], temperature_C(j, 1));
+    sma_update_phase(model_.sma[j].spring, phase2_[j], temperature_C(j, 2));
+    sma_energy_ += (power1_[j] + power2_[j]) * dt;
+  }
+  if (options_.base == BaseDrive::Speed && !stalled_ &&
+      std::abs(drive_force_) > options_.max_insertion_force_N) {
+    double a = 0.0;
+    v_from_ = speed_command(time_, &a);
+    v_to_ = 0.0;
+    t_from_ = time_;
+    stalled_ = true;
+    stall_time_ = time_;
+  }
+}
+
+}  // namespace endoproto::sim

@@ -1,0 +1,143 @@
+// Simulation: one run of a SimulationModel (constant) with its mutable state and preallocated
+// workspace (MuJoCo's mjModel / mjData split); step() allocates nothing.
+//
+// State y = (q, qd, T_1, T_2): q = (s, theta_1 .. theta_N) with s the insertion (m) and theta_j
+// the pin angles (rad), qd their rates, T_1 and T_2 the temperatures (C) of the two springs of
+// every joint. Hysteresis memories (SmaPhaseState) and the servo integrators are updated once per
+// accepted step, not inside the Runge-Kutta stages.
+//
+// Joint torque (N m), per joint j:
+//   sheath     -k theta - c theta_dot
+//   stop       -k_lim (theta - lim) beyond +lim, -k_lim (theta + lim) beyond -lim
+//   SMA        tau = a (F_1 - F_2), spring extensions delta_1 = prestrain - a theta,
+//              delta_2 = prestrain + a theta, F_i = max(0, k(xi_i) (delta_i - xi_i delta_L)).
+//              Spring 1 shortens as theta grows, so heating spring 1 drives theta positive; the
+//              sign follows from tau = -dU/dtheta of the springs' energy. The springs pull
+//              through their anchors and cannot push: a spring shorter than its stress-free
+//              length is slack (F = 0).
+// Heating powers come from the controller at the start of the step and are held over it
+// (zero-order hold, as a digital controller does). Joint servo (follow and agents): signed
+// command u = kp e + ki integral(e), e = order - theta; spring 1 gets clamp(u, 0, P_max),
+// spring 2 gets clamp(-u, 0, P_max): power always goes to the spring that reduces the error and
+// the other is unpowered. Anti-windup: the integral stops while the command is saturated in the
+// direction of the error.
+// Base: held (s fixed), driven at a speed (prescribed, the speed ramped from the current value
+// to the commanded one with a half-cosine over `insertion_ramp_s`, so the acceleration stays
+// bounded), or pushed by a force. A prescribed drive whose force exceeds max_insertion_force_N
+// stalls: its speed ramps to zero and the stall time is kept.
+// Integrators: RK4 by default. The stiffest modes (contact points, joint stops, light head
+// links) are undamped or lightly damped oscillations; the classical RK4's stability region holds
+// the imaginary axis up to |omega dt| = 2.8, while Heun's RK2 has no part of the imaginary axis
+// and slowly amplifies every undamped mode, so RK2 needs a smaller step for the same run.
+// Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
+// max_speed_m_s, a contact point deeper than the link radius) throws SimulationError.
+// Frames: world = project frame in metres (LPS mm / 1000); the grid is sampled in LPS mm.
+#pragma once
+
+#include <Eigen/Core>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "formats/distance_grid.hpp"
+#include "stages/simulate/chain_data.hpp"
+#include "stages/simulate/contact.hpp"
+#include "stages/simulate/integrators.hpp"
+#include "stages/simulate/model_from_design.hpp"
+
+namespace endoproto::sim {
+
+enum class Integrator { RK2, RK4 };
+enum class BaseDrive { Held, Speed, Force };
+
+struct SimulationOptions {
+  Integrator integrator = Integrator::RK4;
+  double dt_s = 1e-4;
+  Vec3 gravity_world = Vec3::Zero();  // m/s^2
+  BaseDrive base = BaseDrive::Held;
+  double insertion_speed_m_s = 0.0;  // BaseDrive::Speed
+  double insertion_force_N = 0.0;    // BaseDrive::Force
+  double insertion_ramp_s = 0.05;
+  double max_insertion_force_N = std::numeric_limits<double>::infinity();  // Speed: stall above
+  const DistanceGrid* grid = nullptr;  // no contact when null; must outlive the Simulation
+  double max_speed_m_s = 10.0;         // energy blow-up bound
+};
+
+class SimulationError : public std::runtime_error {
+ public:
+  SimulationError(double time_s, int link, const std::string& cause);
+  double time_s() const { return time_s_; }
+  int link() const { return link_; }  // 1..N, 0 for the carriage, -1 unknown
+  const std::string& cause() const { return cause_; }
+
+ private:
+  double time_s_;
+  int link_;
+  std::string cause_;
+};
+
+class Simulation {
+ public:
+  Simulation(const SimulationModel& model, const SimulationOptions& options);
+
+  // Joint orders (rad), N + 1 entries with [0] unused; turns the servo on. Copies, no allocation.
+  void set_joint_orders(const Eigen::VectorXd& orders_rad);
+  void set_passive();  // no heating power at all
+  // Replaces q and qd (sizes N + 1), e.g. for an initial pose.
+  void set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd);
+
+  // One step of options.dt_s. Throws SimulationError on divergence.
+  void step();
+
+  const SimulationModel& model() const { return model_; }
+  const SimulationOptions& options() const { return options_; }
+  double time_s() const { return time_; }
+  long steps() const { return steps_; }
+  Eigen::Ref<const Eigen::VectorXd> q() const { return y_.head(nb_); }
+  Eigen::Ref<const Eigen::VectorXd> qd() const { return y_.segment(nb_, nb_); }
+  double temperature_C(int joint, int spring) const;  // joint 1..N, spring 1 or 2
+  double martensite_fraction(int joint, int spring) const;
+  double power_W(int joint, int spring) const;
+  const Eigen::VectorXd& joint_orders() const { return orders_; }
+  bool servo_on() const { return servo_on_; }
+  // Contact, drive force and kinetic energy at the start of the last step.
+  const ContactSummary& contact() const { return contact_; }
+  double drive_force_N() const { return drive_force_; }
+  double kinetic_energy_J() const { return kinetic_energy_; }
+  double sma_energy_J() const { return sma_energy_; }  // integral of all heating powers
+  bool stalled() const { return stalled_; }
+  double stall_time_s() const { return stall_time_; }
+  const ChainData& data() const { return data_; }
+  const std::vector<InteractionPoint>& interaction_points() const { return points_; }
+
+ private:
+  void derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt);
+  void update_servo();
+  void check_state();
+  double speed_command(double t, double* accel) const;
+
+  SimulationModel model_;
+  SimulationOptions options_;
+  int n_ = 0, nb_ = 0;
+  ChainData data_;
+  RungeKuttaWorkspace rk_;
+  std::vector<InteractionPoint> points_;
+  Eigen::VectorXd y_;
+  Eigen::VectorXd q_, qd_, tau_;  // stage scratch
+  std::vector<SmaPhaseState> phase1_, phase2_;  // N + 1
+  Eigen::VectorXd power1_, power2_;             // N + 1, held over the step
+  Eigen::VectorXd orders_, integral_;           // N + 1
+  bool servo_on_ = false;
+  ContactSummary contact_, contact_scratch_;
+  double time_ = 0.0;
+  long steps_ = 0;
+  int stage_ = 0;
+  double drive_force_ = 0.0, kinetic_energy_ = 0.0, sma_energy_ = 0.0;
+  double total_mass_ = 0.0;
+  // Speed profile: from v_from at t_from to v_to after the ramp.
+  double v_from_ = 0.0, v_to_ = 0.0, t_from_ = 0.0;
+  bool stalled_ = false;
+  double stall_time_ = -1.0;
+};
+
+}  // namespace endoproto::sim

@@ -1,0 +1,381 @@
+// DICOM series: synthetic series are written element by element with gdcm::Writer (so the test,
+// not GDCM's image model, decides every attribute), then read back. Truths: the pixel values
+// written (exact), the DICOM placement rule of PS3.3 C.7.6.2.1.1
+//   world = ImagePositionPatient + i * column spacing * row cosine + j * row spacing * column cosine
+// (within 1e-6 mm; all written decimals are exact), and the malformed series' error messages.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <gdcmDataElement.h>
+#include <gdcmDataSet.h>
+#include <gdcmFile.h>
+#include <gdcmTag.h>
+#include <gdcmTransferSyntax.h>
+#include <gdcmVR.h>
+#include <gdcmWriter.h>
+
+#include <Eigen/Geometry>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "formats/error.hpp"
+#include "formats/file_io.hpp"
+#include "formats/volume_io/volume_io.hpp"
+
+namespace fs = std::filesystem;
+using namespace endoproto;
+
+namespace {
+
+// prefix + n, built by appending (GCC 12 warns falsely on "literal" + std::string&&).
+std::string numbered(const char* prefix, long n) {
+  std::string s = prefix;
+  s += std::to_string(n);
+  return s;
+}
+
+fs::path scratch_root() { return fs::temp_directory_path() / numbered("endoproto-test-dicom-series-", ::getpid()); }
+
+// Removes this process's scratch folders when the tests end.
+struct ScratchCleanup : ::testing::Environment {
+  void TearDown() override { fs::remove_all(scratch_root()); }
+};
+[[maybe_unused]] auto* const kScratchCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+
+// A fresh, empty folder per test.
+fs::path scratch_dir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path d = scratch_root() / (std::string(info->test_suite_name()) + "." + info->name());
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+constexpr int kRows = 4, kColumns = 6, kSlices = 6;
+constexpr double kSliceSpacing = 1.25;
+
+// A rotated orientation whose cosines are exact short decimals: row x column = (0.64, -0.48, 0.6).
+const Eigen::Vector3d kRowCosine(0.6, 0.8, 0.0);
+const Eigen::Vector3d kColumnCosine(-0.48, 0.36, 0.8);
+const Eigen::Vector3d kNormal(0.64, -0.48, 0.6);
+const Eigen::Vector3d kOrigin(-102.5, 37.25, 12.0);
+// PixelSpacing "0.7\0.9": 0.7 mm between rows (along j), 0.9 mm between columns (along i).
+constexpr double kRowSpacing = 0.7, kColumnSpacing = 0.9;
+
+struct SliceSpec {
+  Eigen::Vector3d position;
+  int rows = kRows, columns = kColumns;
+  int pixel_representation = 0;
+  int bits_stored = 16;
+  std::string series_uid = "1.2.826.0.1.3680043.2.1125.77.1";
+  std::string slope, intercept;  // written when not empty
+  std::string frames;            // NumberOfFrames, written when not empty
+  int instance_number = 1;
+  bool truncate_pixels = false;
+  std::function<std::uint16_t(int i, int j)> pixel;
+};
+
+std::string decimal(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  return buf;
+}
+
+std::string ds3(const Eigen::Vector3d& v) { return decimal(v[0]) + "\\" + decimal(v[1]) + "\\" + decimal(v[2]); }
+
+void put(gdcm::DataSet& ds, std::uint16_t group, std::uint16_t element, gdcm::VR vr, std::string value) {
+  if (value.size() % 2) value += (vr == gdcm::VR::UI ? '\0' : ' ');  // DICOM values have even length
+  gdcm::DataElement de(gdcm::Tag(group, element));
+  de.SetVR(vr);
+  de.SetByteValue(value.data(), static_cast<std::uint32_t>(value.size()));
+  ds.Insert(de);
+}
+
+void put_us(gdcm::DataSet& ds, std::uint16_t group, std::uint16_t element, int value) {
+  const std::uint16_t v = static_cast<std::uint16_t>(value);
+  const char bytes[2] = {static_cast<char>(v & 0xff), static_cast<char>(v >> 8)};
+  gdcm::DataElement de(gdcm::Tag(group, element));
+  de.SetVR(gdcm::VR::US);
+  de.SetByteValue(bytes, 2);
+  ds.Insert(de);
+}
+
+void write_slice(const fs::path& path, const SliceSpec& s, int index) {
+  gdcm::Writer w;
+  gdcm::File& file = w.GetFile();
+  file.GetHeader().SetDataSetTransferSyntax(gdcm::TransferSyntax::ExplicitVRLittleEndian);
+  gdcm::DataSet& ds = file.GetDataSet();
+  put(ds, 0x0008, 0x0016, gdcm::VR::UI, "1.2.840.10008.5.1.4.1.1.4");  // MR Image Storage
+  put(ds, 0x0008, 0x0018, gdcm::VR::UI, numbered("1.2.826.0.1.3680043.2.1125.77.2.", index));
+  put(ds, 0x0008, 0x0060, gdcm::VR::CS, "MR");
+  put(ds, 0x0010, 0x0010, gdcm::VR::PN, "Phantom^Synthetic");
+  put(ds, 0x0020, 0x000d, gdcm::VR::UI, "1.2.826.0.1.3680043.2.1125.77.3");
+  put(ds, 0x0020, 0x000e, gdcm::VR::UI, s.series_uid);
+  put(ds, 0x0020, 0x0013, gdcm::VR::IS, std::to_string(s.instance_number));
+  put(ds, 0x0020, 0x0032, gdcm::VR::DS, ds3(s.position));
+  put(ds, 0x0020, 0x0037, gdcm::VR::DS, ds3(kRowCosine) + "\\" + ds3(kColumnCosine));
+  put_us(ds, 0x0028, 0x0002, 1);
+  put(ds, 0x0028, 0x0004, gdcm::VR::CS, "MONOCHROME2");
+  if (!s.frames.empty()) put(ds, 0x0028, 0x0008, gdcm::VR::IS, s.frames);
+  put_us(ds, 0x0028, 0x0010, s.rows);
+  put_us(ds, 0x0028, 0x0011, s.columns);
+  put(ds, 0x0028, 0x0030, gdcm::VR::DS, decimal(kRowSpacing) + "\\" + decimal(kColumnSpacing));
+  put_us(ds, 0x0028, 0x0100, 16);
+  put_us(ds, 0x0028, 0x0101, s.bits_stored);
+  put_us(ds, 0x0028, 0x0102, s.bits_stored - 1);
+  put_us(ds, 0x0028, 0x0103, s.pixel_representation);
+  if (!s.intercept.empty()) put(ds, 0x0028, 0x1052, gdcm::VR::DS, s.intercept);
+  if (!s.slope.empty()) put(ds, 0x0028, 0x1053, gdcm::VR::DS, s.slope);
+  std::string pixels;
+  for (int j = 0; j < s.rows; ++j)
+    for (int i = 0; i < s.columns; ++i) {
+      const std::uint16_t v = s.pixel(i, j);
+      pixels += static_cast<char>(v & 0xff);
+      pixels += static_cast<char>(v >> 8);
+    }
+  if (s.truncate_pixels) pixels.resize(pixels.size() / 2);
+  gdcm::DataElement pd(gdcm::Tag(0x7fe0, 0x0010));
+  pd.SetVR(gdcm::VR::OW);
+  pd.SetByteValue(pixels.data(), static_cast<std::uint32_t>(pixels.size()));
+  ds.Insert(pd);
+  w.SetFileName(path.c_str());
+  ASSERT_TRUE(w.Write()) << path;
+}
+
+// Stored value written at (i, j) of the slice at stack position k (k = 0 lowest along the normal).
+std::uint16_t stored(int i, int j, int k) { return static_cast<std::uint16_t>((31 * i + 1009 * j + 7919 * k) % 65536); }
+
+// File names in no relation to the position order, and InstanceNumber reversed, so only
+// ImagePositionPatient can give the right order.
+const int kFileOrder[kSlices] = {3, 0, 5, 1, 4, 2};
+
+std::vector<SliceSpec> regular_series() {
+  std::vector<SliceSpec> s(kSlices);
+  for (int k = 0; k < kSlices; ++k) {
+    s[k].position = kOrigin + k * kSliceSpacing * kNormal;
+    s[k].instance_number = kSlices - k;
+    s[k].pixel = [k](int i, int j) { return stored(i, j, k); };
+  }
+  return s;
+}
+
+void write_series(const fs::path& d, const std::vector<SliceSpec>& s) {
+  for (size_t k = 0; k < s.size(); ++k)
+    write_slice(d / numbered("IM", kFileOrder[k % kSlices] + 10 * long(k / kSlices)), s[k], int(k));
+}
+
+void expect_error(const std::function<void()>& read, const std::vector<std::string>& parts) {
+  try {
+    read();
+    ADD_FAILURE() << "expected a FormatError";
+  } catch (const FormatError& e) {
+    const std::string msg = e.what();
+    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+  }
+}
+
+void expect_geometry(const Volume& v) {
+  const ImageGeometry& g = v.geometry;
+  ASSERT_EQ(g.size, (std::array<std::int64_t, 3>{kColumns, kRows, kSlices}));
+  EXPECT_NEAR(g.spacing_mm[0], kColumnSpacing, 1e-9);
+  EXPECT_NEAR(g.spacing_mm[1], kRowSpacing, 1e-9);
+  EXPECT_NEAR(g.spacing_mm[2], kSliceSpacing, 1e-9);
+  EXPECT_LT((g.origin_mm - kOrigin).norm(), 1e-6);
+  EXPECT_LT((g.direction.col(0) - kRowCosine).norm(), 1e-6);
+  EXPECT_LT((g.direction.col(1) - kColumnCosine).norm(), 1e-6);
+  EXPECT_LT((g.direction.col(2) - kNormal).norm(), 1e-6);
+  // The DICOM placement of pixel (i, j) of slice k, against the volume's index-to-world map.
+  for (int k = 0; k < kSlices; ++k)
+    for (int j : {0, kRows - 1})
+      for (int i : {0, kColumns - 1}) {
+        const Eigen::Vector3d dicom = kOrigin + k * kSliceSpacing * kNormal + i * kColumnSpacing * kRowCosine +
+                                      j * kRowSpacing * kColumnCosine;
+        EXPECT_LT((g.world_from_index(Eigen::Vector3d(i, j, k)) - dicom).norm(), 1e-6) << i << "," << j << "," << k;
+      }
+}
+
+}  // namespace
+
+TEST(DicomSeries, ShuffledRotatedUInt16SeriesIsPlacedByPosition) {
+  const fs::path d = scratch_dir();
+  write_series(d, regular_series());
+  const Volume v = read_dicom_series(d);
+  ASSERT_EQ(v.pixel_type(), PixelType::UInt16);
+  expect_geometry(v);
+  for (int k = 0; k < kSlices; ++k)
+    for (int j = 0; j < kRows; ++j)
+      for (int i = 0; i < kColumns; ++i) ASSERT_EQ(v.value(i, j, k), stored(i, j, k)) << i << "," << j << "," << k;
+}
+
+TEST(DicomSeries, SignedPixelsGiveInt16) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  for (auto& slice : s) slice.pixel_representation = 1;
+  write_series(d, s);
+  const Volume v = read_dicom_series(d);
+  ASSERT_EQ(v.pixel_type(), PixelType::Int16);
+  expect_geometry(v);
+  for (int k = 0; k < kSlices; ++k)
+    for (int j = 0; j < kRows; ++j)
+      for (int i = 0; i < kColumns; ++i)
+        ASSERT_EQ(v.value(i, j, k), static_cast<std::int16_t>(stored(i, j, k))) << i << "," << j << "," << k;
+}
+
+TEST(DicomSeries, BitsAboveBitsStoredAreIgnoredAndSignExtended) {
+  // 12 stored bits, signed: 0xFFB is -5; the top nibble holds unrelated bits (as overlays did).
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  for (auto& slice : s) {
+    slice.pixel_representation = 1;
+    slice.bits_stored = 12;
+    slice.pixel = [](int i, int) { return static_cast<std::uint16_t>(i % 2 ? 0xAFFB : 0x5123); };
+  }
+  write_series(d, s);
+  const Volume v = read_dicom_series(d);
+  ASSERT_EQ(v.pixel_type(), PixelType::Int16);
+  EXPECT_EQ(v.value(1, 0, 0), -5);
+  EXPECT_EQ(v.value(0, 2, 3), 0x123);
+}
+
+TEST(DicomSeries, RescaleGivesFloat32ModalityValues) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  for (auto& slice : s) {
+    slice.slope = "2";
+    slice.intercept = "-1000";
+  }
+  write_series(d, s);
+  const Volume v = read_dicom_series(d);
+  ASSERT_EQ(v.pixel_type(), PixelType::Float32);
+  expect_geometry(v);
+  for (int k = 0; k < kSlices; ++k)
+    for (int j = 0; j < kRows; ++j)
+      for (int i = 0; i < kColumns; ++i)
+        ASSERT_EQ(v.value(i, j, k), 2.0 * stored(i, j, k) - 1000.0) << i << "," << j << "," << k;
+}
+
+TEST(DicomSeries, NonDicomFilesBesideTheSeriesAreSkipped) {
+  const fs::path d = scratch_dir();
+  write_series(d, regular_series());
+  write_file_atomic(d / "README.txt", "acquired on a phantom\n");
+  write_file_atomic(d / "DICOMDIR-like.bin", std::string(300, '\x01'));
+  const Volume v = read_dicom_series(d);
+  EXPECT_EQ(v.geometry.size[2], kSlices);
+  EXPECT_EQ(v.value(2, 1, 4), stored(2, 1, 4));
+}
+
+TEST(DicomSeries, SingleSliceUsesUnitSpacingWithoutHints) {
+  const fs::path d = scratch_dir();
+  write_slice(d / "only", regular_series()[2], 0);
+  const Volume v = read_dicom_series(d);
+  EXPECT_EQ(v.geometry.size[2], 1);
+  EXPECT_LT((v.geometry.origin_mm - (kOrigin + 2 * kSliceSpacing * kNormal)).norm(), 1e-6);
+  EXPECT_EQ(v.geometry.spacing_mm[2], 1.0);
+  EXPECT_EQ(v.value(5, 3, 0), stored(5, 3, 2));
+}
+
+TEST(DicomSeries, UnevenSpacingIsRefused) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  s[5].position += 0.5 * kNormal;  // last gap 1.75 mm
+  write_series(d, s);
+  expect_error([&] { read_dicom_series(d); },
+               {d.string(), "ImagePositionPatient: uneven slice spacing (min 1.25 mm, max 1.75 mm)"});
+}
+
+TEST(DicomSeries, MissingSliceIsUnevenSpacing) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  s.erase(s.begin() + 3);
+  write_series(d, s);
+  expect_error([&] { read_dicom_series(d); }, {"ImagePositionPatient: uneven slice spacing (min 1.25 mm, max 2.5 mm)"});
+}
+
+TEST(DicomSeries, TiltedStackIsRefused) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  for (int k = 0; k < kSlices; ++k) s[k].position += k * 0.2 * kRowCosine;  // sheared along the rows
+  write_series(d, s);
+  expect_error([&] { read_dicom_series(d); },
+               {d.string(), "ImagePositionPatient: slices not stacked along the normal (gantry tilt?)"});
+}
+
+TEST(DicomSeries, DuplicatePositionIsRefused) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  s[4].position = s[3].position;
+  write_series(d, s);
+  expect_error([&] { read_dicom_series(d); }, {"ImagePositionPatient", "duplicate slice"});
+}
+
+TEST(DicomSeries, MixedSizesNameTheFileAndField) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  s[2].rows = kRows + 1;
+  write_series(d, s);
+  const std::string odd = (d / numbered("IM", kFileOrder[2])).string();
+  expect_error([&] { read_dicom_series(d); }, {odd, ": Rows:", "5 rows"});
+}
+
+TEST(DicomSeries, TwoSeriesInOneFolderAreRefused) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  auto other = regular_series();
+  for (auto& slice : other) slice.series_uid = "1.2.826.0.1.3680043.2.1125.77.9";
+  s.insert(s.end(), other.begin(), other.end());
+  write_series(d, s);
+  expect_error([&] { read_dicom_series(d); }, {d.string(), "SeriesInstanceUID", "2 series"});
+}
+
+TEST(DicomSeries, MultiFrameIsRefused) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  s[0].frames = "3";
+  write_series(d, s);
+  expect_error([&] { read_dicom_series(d); }, {(d / numbered("IM", kFileOrder[0])).string(), "NumberOfFrames"});
+}
+
+TEST(DicomSeries, TruncatedPixelDataNamesTheFile) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  s[1].truncate_pixels = true;
+  write_series(d, s);
+  expect_error([&] { read_dicom_series(d); }, {(d / numbered("IM", kFileOrder[1])).string(), "PixelData"});
+}
+
+TEST(DicomSeries, JunkOnlyFolderSaysNoDicom) {
+  const fs::path d = scratch_dir();
+  write_file_atomic(d / "notes.txt", "not an image\n");
+  std::string noise(4096, '\0');
+  for (size_t n = 0; n < noise.size(); ++n) noise[n] = static_cast<char>((n * 2654435761u) >> 13);
+  write_file_atomic(d / "noise.dcm", noise);
+  expect_error([&] { read_dicom_series(d); }, {d.string(), "files", "no DICOM image"});
+}
+
+TEST(DicomSeries, OversizedSeriesIsRefusedBeforePixelsAreRead) {
+  const fs::path d = scratch_dir();
+  auto s = regular_series();
+  s[0].truncate_pixels = true;  // would fail if pixels were read
+  write_series(d, s);
+  ReadLimits limits;
+  limits.max_voxels = kRows * kColumns * (kSlices - 1);
+  expect_error([&] { read_dicom_series(d, limits); }, {d.string(), ": size:", "exceeds the limit"});
+}
+
+TEST(DicomSeries, TruncatedFileNeverCrashesAndNamesTheFile) {
+  // GDCM as packaged aborts on many of these cuts; the reader must turn each into an error.
+  const fs::path d = scratch_dir();
+  write_series(d, regular_series());
+  const fs::path victim = d / numbered("IM", kFileOrder[4]);
+  const std::string whole = read_file_bytes(victim, 1 << 20);
+  for (size_t cut = 132; cut < whole.size(); cut += 23) {
+    SCOPED_TRACE(numbered("cut at byte ", long(cut)));
+    write_file_atomic(victim, whole.substr(0, cut));
+    expect_error([&] { read_dicom_series(d); }, {victim.string() + ": "});
+  }
+  write_file_atomic(victim, whole);
+  EXPECT_EQ(read_dicom_series(d).value(1, 1, 4), stored(1, 1, 4));
+}

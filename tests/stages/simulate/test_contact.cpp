@@ -1,0 +1,131 @@
+// Penalty contact against a planar wall whose signed distance is exact on the grid.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "stages/simulate/contact.hpp"
+#include "stages/simulate/dynamics.hpp"
+
+using namespace endoproto;
+using namespace endoproto::sim;
+
+namespace {
+
+// phi(x) = x - wall_mm: the lumen is x < wall, the tissue beyond. Linear, so both interpolants
+// reproduce it exactly.
+DistanceGrid plane_grid(double wall_mm) {
+  DistanceGrid g;
+  g.geometry.size = {41, 41, 61};
+  g.geometry.spacing_mm = {0.5, 0.5, 0.5};
+  g.geometry.origin_mm = {-10, -10, -5};
+  g.distance_mm.resize(static_cast<size_t>(g.geometry.voxel_count()));
+  for (std::int64_t k = 0; k < 61; ++k)
+    for (std::int64_t j = 0; j < 41; ++j)
+      for (std::int64_t i = 0; i < 41; ++i)
+        g.distance_mm[static_cast<size_t>(g.geometry.linear_index(i, j, k))] =
+            static_cast<float>(g.geometry.world_from_index(Eigen::Vector3d(i, j, k)).x() - wall_mm);
+  return g;
+}
+
+}  // namespace
+
+TEST(Contact, InteractionPointsLieOnTheLinkSurface) {
+  const ChainModel m = make_cylinder_chain({0.01, 0.008}, 0.0015, 0.0, 7900, 0.001);
+  const auto pts = make_interaction_points(m, 3, 8);
+  EXPECT_EQ(pts.size(), 2u * 3u * 8u + 8u + 1u);
+  for (const auto& p : pts) {
+    if (p.local_m.head<2>().norm() > 0) {
+      EXPECT_NEAR(p.local_m.head<2>().norm(), 0.0015, 1e-15);
+    }
+    EXPECT_GE(p.local_m.z(), 0.0);
+    EXPECT_LE(p.local_m.z(), m.length_m[p.body] + 1e-15);
+  }
+}
+
+TEST(Contact, KelvinVoigtForceIsStiffnessTimesDepthAlongTheNormal) {
+  // One link along world z at x = 0, radius 1.5 mm; the wall at x = 1.2 mm: the points on the
+  // +x side penetrate by 0.3 mm * cos(angle) where positive.
+  ChainModel m = make_cylinder_chain({0.01}, 0.0015, 0.0, 7900, 0.001);
+  ChainData d(m);
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(2), qd = Eigen::VectorXd::Zero(2);
+  forward_kinematics(m, d, q, qd);
+  const DistanceGrid grid = plane_grid(1.2);
+  ContactParams params;
+  params.friction_coefficient = 0.0;
+  params.interpolation = GridInterpolation::Trilinear;
+  const auto pts = make_interaction_points(m, 1, 4);  // angles 0, 90, 180, 270 deg + tip ring
+  ContactSummary s;
+  accumulate_contact_forces(m, d, grid, pts, params, s);
+  // Penetrating: the ring point at angle 0 (z = 5 mm) and the tip rim point at angle 0.
+  EXPECT_EQ(s.active_points, 2);
+  EXPECT_NEAR(s.max_penetration_m, 0.3e-3, 1e-9);
+  // Tolerance: the grid stores float32, so depths carry a relative error of about 1e-7.
+  EXPECT_NEAR(s.total_normal_force_N, 2 * params.stiffness_N_m * 0.3e-3, 1e-7);
+  // The force pushes along -x; its moment about the body origin is r x F.
+  const Vec6& f = d.f_ext[1];
+  EXPECT_NEAR(f[3], -2 * params.stiffness_N_m * 0.3e-3, 1e-7);
+  EXPECT_NEAR(f[4], 0.0, 1e-12);
+  const double Fx = f[3];
+  EXPECT_NEAR(f[1], (0.005 + 0.010) * Fx / 2, 1e-12);  // M_y = z F_x, half of Fx at each point
+}
+
+TEST(Contact, DampingActsOnPenetrationVelocityAndNeverPulls) {
+  ChainModel m = make_cylinder_chain({0.01}, 0.0015, 0.0, 7900, 0.001);
+  ChainData d(m);
+  const DistanceGrid grid = plane_grid(1.4);
+  ContactParams params;
+  params.friction_coefficient = 0.0;
+  const auto pts = make_interaction_points(m, 1, 4);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(2), qd = Eigen::VectorXd::Zero(2);
+  // Rotating about x does not move points along x; rotate about y instead through the base.
+  m.base_rotation = Eigen::AngleAxisd(0.0, Vec3::UnitZ()).toRotationMatrix();
+  ContactSummary rest, moving_in, moving_out;
+  forward_kinematics(m, d, q, qd);
+  accumulate_contact_forces(m, d, grid, pts, params, rest);
+  // Carriage velocity is along base z, tangential to the wall: friction-free, no change.
+  qd[0] = 0.01;
+  forward_kinematics(m, d, q, qd);
+  accumulate_contact_forces(m, d, grid, pts, params, moving_in);
+  EXPECT_NEAR(moving_in.total_normal_force_N, rest.total_normal_force_N, 1e-12);
+  // Tilt the base so insertion moves the link into the wall (+x) or away from it.
+  m.base_rotation = Eigen::AngleAxisd(0.2, Vec3::UnitY()).toRotationMatrix();
+  forward_kinematics(m, d, q, qd);
+  for (auto& f : d.f_ext) f.setZero();
+  accumulate_contact_forces(m, d, grid, pts, params, moving_in);
+  qd[0] = -0.01;
+  forward_kinematics(m, d, q, qd);
+  for (auto& f : d.f_ext) f.setZero();
+  accumulate_contact_forces(m, d, grid, pts, params, moving_out);
+  qd[0] = 0.0;
+  forward_kinematics(m, d, q, qd);
+  for (auto& f : d.f_ext) f.setZero();
+  accumulate_contact_forces(m, d, grid, pts, params, rest);
+  EXPECT_GT(moving_in.total_normal_force_N, rest.total_normal_force_N);
+  EXPECT_LT(moving_out.total_normal_force_N, rest.total_normal_force_N);
+  // Withdrawing fast (20 m/s: c delta_dot = 2 N outweighs k delta for the 2.3 mm deep tip):
+  // damping would exceed the spring, but the wall does not pull.
+  qd[0] = -20.0;
+  forward_kinematics(m, d, q, qd);
+  for (auto& f : d.f_ext) f.setZero();
+  ContactSummary fast_out;
+  accumulate_contact_forces(m, d, grid, pts, params, fast_out);
+  EXPECT_EQ(fast_out.active_points, 0);
+  for (const auto& f : d.f_ext) EXPECT_EQ(f.norm(), 0.0);
+}
+
+TEST(Contact, FrictionOpposesSlidingAndIsBoundedByMuTimesNormal) {
+  ChainModel m = make_cylinder_chain({0.01}, 0.0015, 0.0, 7900, 0.001);
+  ChainData d(m);
+  const DistanceGrid grid = plane_grid(1.2);
+  ContactParams params;
+  params.friction_coefficient = 0.3;
+  const auto pts = make_interaction_points(m, 1, 4);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(2), qd = Eigen::VectorXd::Zero(2);
+  qd[0] = 0.05;  // sliding along +z, tangent to the wall
+  forward_kinematics(m, d, q, qd);
+  ContactSummary s;
+  accumulate_contact_forces(m, d, grid, pts, params, s);
+  const double Fz = d.f_ext[1][5];
+  EXPECT_LT(Fz, 0.0);
+  EXPECT_NEAR(-Fz, 0.3 * s.total_normal_force_N * 0.05 / std::sqrt(0.05 * 0.05 + 1e-6), 1e-12);
+}
