@@ -3,4 +3,4 @@ target_include_directories(endoproto_convert PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_convert PUBLIC endoproto_formats)
 
 add_executable(endoproto-convert main.cpp)
-target_link_libraries(endoproto-convert PRIVATE endoproto_convert CLI11::CLI11)
+target_link_libraries(endoproto-convert PRIVATE endoproto_convert endoproto_cli)

@@ -1,16 +1,17 @@
 // endoproto-convert IN OUT: converts a volume, mesh or centreline between encodings.
-#include <CLI/CLI.hpp>
-
 #include <iostream>
 
+#include "stages/common/cli_main.hpp"
 #include "stages/convert/convert.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
       "Convert a volume (.mha .mhd .nrrd .nhdr .nii .nii.gz, slice folder or glob, DICOM folder), "
-      "mesh (.vtp .stl .ply .obj) or centreline (.vtp .csv .json; .mrk.json output) to another "
+      "mesh (.vtp .stl .ply .obj) or centreline (.vtp .csv .json .mrk.json) to another "
       "encoding, chosen by the output extension. Points are LPS mm inside endoproto.",
       "endoproto-convert"};
+  endoproto::cli::CommonFlags common;
+  endoproto::cli::add_common_flags(app, common);
   std::string input, output, frame = "lps", input_frame = "lps";
   app.add_option("input", input, "Input file, folder or glob")->required();
   app.add_option("output", output, "Output file")->required();
@@ -22,17 +23,13 @@ int main(int argc, char** argv) {
                  "(VMTK and most vascular tools write RAS)")
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
 
-  try {
+  return endoproto::cli::run(app, argc, argv, [&] {
     endoproto::ConvertOptions options;
     options.output_frame = *endoproto::parse_frame(frame);
     options.input_frame = *endoproto::parse_frame(input_frame);
     const auto result = endoproto::convert_file(input, output, options);
-    std::cout << result.summary << "\n";
+    if (!common.quiet) std::cout << result.summary << "\n";
     return 0;
-  } catch (const std::exception& e) {
-    std::cerr << "endoproto-convert: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
