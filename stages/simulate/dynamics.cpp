@@ -54,7 +54,7 @@ static Vec6 base_acceleration(const ChainModel& model) {
 
 void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
          const Eigen::VectorXd& qd, const Eigen::VectorXd& tau, bool prescribed_insertion,
-         double insertion_qdd) {
+         double insertion_qdd, const double* armature) {
   forward_kinematics(model, data, q, qd);
   const int nb = model.dofs();
   for (int b = 0; b < nb; ++b) {
@@ -64,7 +64,7 @@ void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
   for (int b = nb - 1; b >= 0; --b) {
     const int k = joint_axis_index(model, b);
     data.U[b] = data.IA[b].col(k);
-    data.D[b] = data.U[b][k];
+    data.D[b] = data.U[b][k] + (armature ? armature[b] : 0.0);
     data.u[b] = tau[b] - data.pA[b][k];
     if (b > 0) {
       const Mat6 Ia = data.IA[b] - data.U[b] * data.U[b].transpose() / data.D[b];

@@ -24,9 +24,13 @@ void forward_kinematics(const ChainModel& model, ChainData& data, const Eigen::V
 // Forward dynamics: data.qdd from tau (tau[0] = carriage force, N). With `prescribed_insertion`,
 // joint 0's acceleration is `insertion_qdd` instead (kinematically driven insertion) and
 // data.tau[0] receives the force the drive must apply. Calls forward_kinematics itself.
+// `armature` (N + 1 values, kg m^2 or kg, or null) adds a diagonal term to the joint-space mass
+// matrix, solving (M + diag(armature)) qdd = tau - c: with armature = h * damping it gives the
+// linearly implicit treatment of joint damping over a step h (Featherstone's ABA with rotor
+// inertia: D_i = S_i^T IA_i S_i + armature_i).
 void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
          const Eigen::VectorXd& qd, const Eigen::VectorXd& tau, bool prescribed_insertion = false,
-         double insertion_qdd = 0.0);
+         double insertion_qdd = 0.0, const double* armature = nullptr);
 
 // Inverse dynamics: data.tau from q, qd, qdd. Calls forward_kinematics itself.
 void rnea(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,

@@ -38,6 +38,10 @@ struct SmaJointParams {
 struct ServoParams {
   double kp_W_rad = 0.0;
   double ki_W_rad_s = 0.0;
+  // The driver never heats a wire past A_f + this margin (C): above A_f the spring is fully
+  // austenitic, more heat gives no force and only delays its cooling (and ages NiTi). Drivers
+  // know the wire temperature from its resistance, the usual SMA feedback.
+  double overheat_margin_C = 5.0;
 };
 
 struct AgentParams {

@@ -41,6 +41,8 @@ Simulation::Simulation(const SimulationModel& model, const SimulationOptions& op
   }
   power1_.setZero(nb_);
   power2_.setZero(nb_);
+  armature_.assign(static_cast<size_t>(nb_), 0.0);
+  for (int j = 1; j <= n_; ++j) armature_[j] = options_.dt_s * model_.joints[j].damping_Nms_rad;
   orders_.setZero(nb_);
   integral_.setZero(nb_);
   contact_.body_normal_force_N.assign(static_cast<size_t>(nb_), 0.0);
@@ -94,7 +96,8 @@ double Simulation::speed_command(double t, double* accel) const {
   return v_from_ + (v_to_ - v_from_) * 0.5 * (1.0 - std::cos(pi * x));
 }
 
-void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt) {
+void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt,
+                            const double* armature) {
   q_ = y.head(nb_);
   qd_ = y.segment(nb_, nb_);
   const int iT1 = 2 * nb_, iT2 = 2 * nb_ + n_;
@@ -128,7 +131,7 @@ void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd&
   bool prescribed = true;
   if (options_.base == BaseDrive::Speed) speed_command(t, &accel);
   else if (options_.base == BaseDrive::Force) prescribed = false;
-  aba(model_.chain, data_, q_, qd_, tau_, prescribed, accel);
+  aba(model_.chain, data_, q_, qd_, tau_, prescribed, accel, armature);
   if (stage_ == 0) {
     drive_force_ = prescribed ? data_.tau[0] : tau_[0];
     kinetic_energy_ = kinetic_energy(model_.chain, data_);
@@ -145,9 +148,15 @@ void Simulation::update_servo() {
     const double pmax = model_.sma[j].spring.max_power_W;
     const double e = orders_[j] - y_[j];
     const double u = model_.servo.kp_W_rad * e + model_.servo.ki_W_rad_s * integral_[j];
-    power1_[j] = std::clamp(u, 0.0, pmax);
-    power2_[j] = std::clamp(-u, 0.0, pmax);
-    const bool winding = (u >= pmax && e > 0.0) || (u <= -pmax && e < 0.0);
+    const SmaSpringParams& sp = model_.sma[j].spring;
+    // Above the cap, at most the power that holds the wire at the cap against convection.
+    const double T_cap = sp.A_f_C + model_.servo.overheat_margin_C;
+    const double hold = std::max(0.0, sp.convective_conductance_W_K() * (T_cap - sp.ambient_C));
+    const double cap1 = temperature_C(j, 1) >= T_cap ? std::min(pmax, hold) : pmax;
+    const double cap2 = temperature_C(j, 2) >= T_cap ? std::min(pmax, hold) : pmax;
+    power1_[j] = std::clamp(u, 0.0, cap1);
+    power2_[j] = std::clamp(-u, 0.0, cap2);
+    const bool winding = (u >= cap1 && e > 0.0) || (u <= -cap2 && e < 0.0);
     if (!winding) integral_[j] += e * dt;
   }
 }
@@ -171,8 +180,16 @@ void Simulation::step() {
   update_servo();
   stage_ = 0;
   auto f = [this](double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt) { derivative(t, y, dydt); };
-  if (options_.integrator == Integrator::RK2) rk2_step(f, time_, dt, y_, rk_);
-  else rk4_step(f, time_, dt, y_, rk_);
+  if (options_.integrator == Integrator::RK2) {
+    rk2_step(f, time_, dt, y_, rk_);
+  } else if (options_.integrator == Integrator::RK4) {
+    rk4_step(f, time_, dt, y_, rk_);
+  } else {
+    derivative(time_, y_, rk_.k1, armature_.data());
+    y_.segment(nb_, nb_) += dt * rk_.k1.segment(nb_, nb_);
+    y_.head(nb_) += dt * y_.segment(nb_, nb_);
+    y_.tail(2 * n_) += dt * rk_.k1.tail(2 * n_);
+  }
 
   // Checks on the state at the step's start (recorded by the first stage).
   const double ke_limit = 0.5 * total_mass_ * options_.max_speed_m_s * options_.max_speed_m_s;
@@ -212,6 +229,35 @@ void Simulation::step() {
     stalled_ = true;
     stall_time_ = time_;
   }
+}
+
+}  // namespace endoproto::sim
+
+namespace endoproto::sim {
+
+double stable_time_step(const SimulationModel& model, bool with_contact, Integrator integrator) {
+  const ChainModel& c = model.chain;
+  double dt = 1e-4;
+  for (int b = 1; b <= c.n_links; ++b) {
+    const double L = c.length_m[b], m = c.mass_kg[b];
+    const double I = 0.5 * (c.inertia_com[b](0, 0) + m * 0.25 * L * L);
+    const JointParams& j = model.joints[b];
+    const double a = model.sma[b].lever_arm_m;
+    const double k_sma = 2.0 * a * a * model.sma[b].spring.stiffness_N_m(0.0);
+    const double lambda = integrator == Integrator::SemiImplicit ? 0.0 : j.damping_Nms_rad / I;
+    const double omega = std::sqrt((j.stiffness_Nm_rad + j.limit_stiffness_Nm_rad + k_sma) / I);
+    const double rate = std::max(lambda, omega);
+    // RK4 holds |lambda h| <= 2.78 on both axes; symplectic Euler omega h < 2.
+    const double bound = integrator == Integrator::SemiImplicit ? 2.0 : 2.78;
+    if (rate > 0) dt = std::min(dt, 0.5 * bound / rate);
+    if (with_contact) {
+      const double n = model.rings_per_link * model.points_per_ring + model.points_per_ring + 1;
+      const double wc = std::sqrt(n * model.contact.stiffness_N_m / m) +
+                        n * model.contact.damping_Ns_m / m;
+      dt = std::min(dt, 0.5 * (integrator == Integrator::SemiImplicit ? 2.0 : 2.78) / wc);
+    }
+  }
+  return dt;
 }
 
 }  // namespace endoproto::sim

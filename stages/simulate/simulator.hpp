@@ -19,8 +19,9 @@
 // (zero-order hold, as a digital controller does). Joint servo (follow and agents): signed
 // command u = kp e + ki integral(e), e = order - theta; spring 1 gets clamp(u, 0, P_max),
 // spring 2 gets clamp(-u, 0, P_max): power always goes to the spring that reduces the error and
-// the other is unpowered. Anti-windup: the integral stops while the command is saturated in the
-// direction of the error.
+// the other is unpowered. A wire at A_f + overheat_margin_C or hotter gets at most the power that
+// holds it there. Anti-windup: the integral stops while the command is saturated (at P_max or at
+// that cap) in the direction of the error.
 // Base: held (s fixed), driven at a speed (prescribed, the speed ramped from the current value
 // to the commanded one with a half-cosine over `insertion_ramp_s`, so the acceleration stays
 // bounded), or pushed by a force. A prescribed drive whose force exceeds max_insertion_force_N
@@ -29,6 +30,11 @@
 // links) are undamped or lightly damped oscillations; the classical RK4's stability region holds
 // the imaginary axis up to |omega dt| = 2.8, while Heun's RK2 has no part of the imaginary axis
 // and slowly amplifies every undamped mode, so RK2 needs a smaller step for the same run.
+// SemiImplicit: first order, for chains of light links whose sheath damping makes the explicit
+// schemes stiff (real eigenvalue c / I of a link of a few milligram-square-centimetres): joint
+// damping is taken implicitly, (M + h C) qdd = tau(q, qd) - bias through ABA with an armature
+// h C, then qd += h qdd, q += h qd (symplectic Euler), temperatures by explicit Euler. Springs
+// (sheath, stops, SMA, contact) stay explicit, stable for omega h < 2.
 // Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
 // max_speed_m_s, a contact point deeper than the link radius) throws SimulationError.
 // Frames: world = project frame in metres (LPS mm / 1000); the grid is sampled in LPS mm.
@@ -47,7 +53,7 @@
 
 namespace endoproto::sim {
 
-enum class Integrator { RK2, RK4 };
+enum class Integrator { RK2, RK4, SemiImplicit };
 enum class BaseDrive { Held, Speed, Force };
 
 struct SimulationOptions {
@@ -111,7 +117,8 @@ class Simulation {
   const std::vector<InteractionPoint>& interaction_points() const { return points_; }
 
  private:
-  void derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt);
+  void derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt,
+                  const double* armature = nullptr);
   void update_servo();
   void check_state();
   double speed_command(double t, double* accel) const;
@@ -124,6 +131,7 @@ class Simulation {
   std::vector<InteractionPoint> points_;
   Eigen::VectorXd y_;
   Eigen::VectorXd q_, qd_, tau_;  // stage scratch
+  std::vector<double> armature_;   // N + 1: h * joint damping, SemiImplicit only
   std::vector<SmaPhaseState> phase1_, phase2_;  // N + 1
   Eigen::VectorXd power1_, power2_;             // N + 1, held over the step
   Eigen::VectorXd orders_, integral_;           // N + 1
@@ -139,5 +147,17 @@ class Simulation {
   bool stalled_ = false;
   double stall_time_ = -1.0;
 };
+
+}  // namespace endoproto::sim
+
+namespace endoproto::sim {
+
+// A step that keeps the integrator stable on the model's stiffest modes, with a factor 2 of
+// margin: each link's joint damping (real eigenvalue c / I; not for SemiImplicit, which takes
+// it implicitly), its stop, sheath and SMA springs (sqrt(k / I)), and the contact points of one
+// link (sqrt(n k / m)), where I is half the link's inertia about its joint (the relative mode of
+// two light links) and m its mass. Capped at 1e-4 s.
+double stable_time_step(const SimulationModel& model, bool with_contact,
+                        Integrator integrator = Integrator::RK4);
 
 }  // namespace endoproto::sim

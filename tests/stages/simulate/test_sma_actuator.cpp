@@ -79,3 +79,24 @@ TEST(SmaActuator, SpringLawOfIkuta) {
   EXPECT_NEAR(p.stiffness_N_m(0.0) / p.stiffness_N_m(1.0), p.G_austenite_Pa / p.G_martensite_Pa, 1e-12);
   EXPECT_NEAR(p.wire_mass_kg(), 6450.0 * std::numbers::pi * 0.25 * d * d * std::numbers::pi * D * n, 1e-18);
 }
+
+TEST(SmaActuator, LatentHeatSlowsHeatingThroughTheTransformation) {
+  SmaSpringParams p;
+  p.latent_heat_J_kg = 24200.0;
+  const SmaPhaseState s = sma_initial_state(p.ambient_C, 1.0);
+  // The branch slope against a central difference of the fraction itself (truth), 1e-6 1/K.
+  for (double T : {52.0, 57.5, 63.0}) {
+    const double h = 1e-4;
+    const double fd = (sma_martensite_fraction(p, s, T + h) - sma_martensite_fraction(p, s, T - h)) / (2 * h);
+    EXPECT_NEAR(sma_martensite_slope(p, s, T), fd, 1e-6) << T;
+    // Effective capacity m (c_p + L |xi'|): the rate is the sensible rate scaled down by it.
+    const double sensible = sma_temperature_rate(p, T, 0.3);
+    const double m = p.wire_mass_kg();
+    const double expected = sensible * m * p.specific_heat_J_kgK /
+                            (m * (p.specific_heat_J_kgK - p.latent_heat_J_kg * fd));
+    EXPECT_NEAR(sma_temperature_rate(p, s, T, 0.3), expected, 1e-6 * std::abs(expected));
+  }
+  // Outside the transformation range the latent term vanishes.
+  EXPECT_EQ(sma_martensite_slope(p, s, 45.0), 0.0);
+  EXPECT_DOUBLE_EQ(sma_temperature_rate(p, s, 45.0, 0.3), sma_temperature_rate(p, 45.0, 0.3));
+}

@@ -1,0 +1,131 @@
+#include "stages/simulate/duct_run.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "formats/error.hpp"
+
+namespace endoproto::sim {
+
+DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double chain_length_mm,
+                     std::string_view where) {
+  const int src = c.source_node();
+  if (src < 0) fail(where, "nodes", "the centreline has no source node");
+  DuctEntry e;
+  bool found = false;
+  for (std::size_t b = 0; b < c.branches.size(); ++b) {
+    const CentrelineBranch& br = c.branches[b];
+    for (std::size_t i = 0; i < br.points.size(); ++i) {
+      const CentrelinePoint& p = br.points[i];
+      const double phi = grid.distance(p.position_mm);
+      if (!(phi < 0.0))
+        fail(where, "branches[" + std::to_string(b) + "].points[" + std::to_string(i) + "]",
+             "lies outside the grid's lumen (signed distance " + std::to_string(phi) + " mm)");
+      e.longest_path_mm = std::max(e.longest_path_mm, p.arc_mm);
+    }
+    if (!found && br.start_node == src && !br.points.empty()) {
+      e.source_mm = br.points.front().position_mm;
+      e.tangent = br.points.front().tangent;
+      found = true;
+    }
+  }
+  if (!found || !(e.tangent.norm() > 0.5))
+    fail(where, "branches", "no branch leaves the source with a defined tangent");
+  e.tangent.normalize();
+  if (chain_length_mm > e.longest_path_mm)
+    fail(where, "links", "the chain (" + std::to_string(chain_length_mm) +
+                             " mm) is longer than the longest path of the duct from its source (" +
+                             std::to_string(e.longest_path_mm) + " mm): more links than the duct can hold");
+  return e;
+}
+
+void place_at_entry(SimulationModel& model, const DuctEntry& entry) {
+  const Vec3 z = entry.tangent;
+  // Any unit x normal to the tangent: the chain is axisymmetric apart from its joint axes.
+  Vec3 helper = std::abs(z.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  const Vec3 x = (helper - helper.dot(z) * z).normalized();
+  const Vec3 y = z.cross(x);
+  model.chain.base_rotation.col(0) = x;
+  model.chain.base_rotation.col(1) = y;
+  model.chain.base_rotation.col(2) = z;
+  double length_m = 0.0;
+  for (double l : model.chain.length_m) length_m += l;
+  model.chain.base_position_m = entry.source_mm * 1e-3 - length_m * z;
+  model.contact.entry_point_m = entry.source_mm * 1e-3;
+  model.contact.entry_direction = z;
+}
+
+static double distance_to_centreline_mm(const Centreline& c, const Vec3& p_mm) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const CentrelineBranch& br : c.branches)
+    for (std::size_t i = 0; i + 1 < br.points.size(); ++i) {
+      const Vec3 a = br.points[i].position_mm, b = br.points[i + 1].position_mm;
+      const Vec3 ab = b - a;
+      const double L2 = ab.squaredNorm();
+      const double t = L2 > 0 ? std::clamp((p_mm - a).dot(ab) / L2, 0.0, 1.0) : 0.0;
+      best = std::min(best, (a + t * ab - p_mm).norm());
+    }
+  return best;
+}
+
+DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centreline,
+                          const DuctEntry& entry, const DuctRunOptions& o) {
+  Simulation sim(model, o.sim);
+  sim.set_passive();
+  const int N = model.chain.n_links;
+  const bool follow = o.controller == ControllerType::Follow;
+  DuctPath path;
+  Eigen::VectorXd orders = Eigen::VectorXd::Zero(N + 1);
+  if (follow) path = farthest_path(centreline);
+  const long control_every = std::max(1L, std::lround(o.control_period_s / o.sim.dt_s));
+  DuctRunResult r;
+  r.trajectory.links = N;
+  std::vector<double> angles(static_cast<size_t>(N)), forces(static_cast<size_t>(N));
+  const double dt = o.sim.dt_s;
+  const long total = std::lround(o.duration_s / dt);
+  const long every = std::max(1L, std::lround(o.sample_period_s / dt));
+  auto sample = [&] {
+    for (int j = 1; j <= N; ++j) {
+      angles[static_cast<size_t>(j - 1)] = sim.q()[j] * 180.0 / std::numbers::pi;
+      forces[static_cast<size_t>(j - 1)] = sim.contact().body_normal_force_N[static_cast<size_t>(j)];
+    }
+    r.trajectory.append(sim.time_s(), sim.q()[0] * 1e3, angles.data(), forces.data());
+    const ChainData& d = sim.data();
+    for (int b = 1; b <= N; ++b) {
+      const Vec3 p_mm = d.world_p[b] * 1e3;
+      if ((p_mm - entry.source_mm).dot(entry.tangent) <= 0.0) continue;  // still outside
+      r.max_centreline_deviation_mm =
+          std::max(r.max_centreline_deviation_mm, distance_to_centreline_mm(centreline, p_mm));
+    }
+  };
+  for (long k = 1; k <= total; ++k) {
+    if (follow && (k - 1) % control_every == 0) {
+      follow_orders(sim.model(), path, sim.q()[0], orders);
+      sim.set_joint_orders(orders);
+    }
+    sim.step();
+    const ContactSummary& c = sim.contact();
+    r.max_contact_force_N = std::max(r.max_contact_force_N, c.total_normal_force_N);
+    r.contact_impulse_Ns += c.total_normal_force_N * dt;
+    r.max_penetration_mm = std::max(r.max_penetration_mm, c.max_penetration_m * 1e3);
+    if (k == 1 || k % every == 0) sample();
+    if (o.depth_mm && sim.q()[0] * 1e3 >= *o.depth_mm) {
+      r.reached_target = true;
+      r.time_to_target_s = sim.time_s();
+      break;
+    }
+  }
+  if (r.trajectory.time_s.back() != sim.time_s()) sample();
+  r.simulated_time_s = sim.time_s();
+  r.steps = sim.steps();
+  r.reached_depth_mm = sim.q()[0] * 1e3;
+  r.mean_contact_force_N = r.simulated_time_s > 0 ? r.contact_impulse_Ns / r.simulated_time_s : 0.0;
+  r.sma_energy_J = sim.sma_energy_J();
+  r.stalled = sim.stalled();
+  r.stall_time_s = sim.stall_time_s();
+  return r;
+}
+
+}  // namespace endoproto::sim

@@ -1,0 +1,66 @@
+// A run of the chain pushed into a duct: the distance grid (LPS mm) and its centreline place the
+// entry; the chain starts outside the patient with its head at the centreline's source, aligned
+// with the source tangent, and is pushed in along it. Points still behind the entry plane are in
+// the introducer and feel no contact. The base frame is the project frame in metres
+// (world_m = LPS_mm / 1000). Gravity is off unless given (the patient's orientation on the
+// table is not part of the grid).
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "formats/centreline.hpp"
+#include "formats/distance_grid.hpp"
+#include "formats/trajectory.hpp"
+#include "stages/simulate/follow.hpp"
+#include "stages/simulate/simulator.hpp"
+
+namespace endoproto::sim {
+
+struct DuctEntry {
+  Eigen::Vector3d source_mm;  // LPS
+  Eigen::Vector3d tangent;    // unit, into the duct
+  double longest_path_mm = 0.0;  // largest arc length from the source
+};
+
+// The source point and tangent; checks before any simulation that every centreline point lies
+// in the grid's lumen (phi < 0) and that the chain fits the longest path from the source.
+// Throws FormatError(where, field, ...) naming the offending point or quantity.
+DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double chain_length_mm,
+                     std::string_view where);
+
+// Places the chain's base behind the entry so that the straight chain ends at the source.
+void place_at_entry(SimulationModel& model, const DuctEntry& entry);
+
+struct DuctRunOptions {
+  SimulationOptions sim;           // grid, dt, integrator, base drive filled by the caller
+  double duration_s = 10.0;
+  std::optional<double> depth_mm;  // stop once the insertion reaches it
+  double sample_period_s = 0.01;
+  // Passive (no power) or Follow (orders from follow_orders on the farthest path, refreshed every
+  // control_period_s, through the joint servos). Agents is not implemented.
+  ControllerType controller = ControllerType::Passive;
+  double control_period_s = 0.005;
+};
+
+struct DuctRunResult {
+  double simulated_time_s = 0.0;
+  long steps = 0;
+  double reached_depth_mm = 0.0;
+  bool reached_target = false;
+  std::optional<double> time_to_target_s;
+  bool stalled = false;
+  double stall_time_s = -1.0;
+  double max_contact_force_N = 0.0;   // largest total normal force over the run
+  double mean_contact_force_N = 0.0;  // time average of the total normal force
+  double contact_impulse_Ns = 0.0;    // time integral of the total normal force
+  double max_penetration_mm = 0.0;
+  double max_centreline_deviation_mm = 0.0;  // joints inside the duct, at the samples
+  double sma_energy_J = 0.0;
+  ChainTrajectory trajectory;
+};
+
+DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centreline,
+                          const DuctEntry& entry, const DuctRunOptions& options);
+
+}  // namespace endoproto::sim

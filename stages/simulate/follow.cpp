@@ -1,0 +1,94 @@
+#include "stages/simulate/follow.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace endoproto::sim {
+
+Eigen::Vector3d DuctPath::point(double a) const {
+  const std::size_t n = points_mm.size();
+  if (a <= 0.0 || n < 2) return points_mm.front() + a * entry_tangent;
+  if (a >= arc_mm.back()) {
+    const Eigen::Vector3d d = (points_mm[n - 1] - points_mm[n - 2]).normalized();
+    return points_mm[n - 1] + (a - arc_mm.back()) * d;
+  }
+  const auto it = std::upper_bound(arc_mm.begin(), arc_mm.end(), a);
+  const std::size_t i = static_cast<std::size_t>(it - arc_mm.begin());  // arc[i-1] <= a < arc[i]
+  const double t = (a - arc_mm[i - 1]) / (arc_mm[i] - arc_mm[i - 1]);
+  return points_mm[i - 1] + t * (points_mm[i] - points_mm[i - 1]);
+}
+
+DuctPath farthest_path(const Centreline& c) {
+  const int src = c.source_node();
+  if (src < 0 || c.branches.empty()) throw std::invalid_argument("centreline without a source");
+  std::size_t best = 0;
+  double best_arc = -1.0;
+  for (std::size_t b = 0; b < c.branches.size(); ++b)
+    if (!c.branches[b].points.empty() && c.branches[b].points.back().arc_mm > best_arc) {
+      best_arc = c.branches[b].points.back().arc_mm;
+      best = b;
+    }
+  // Walk back to the source through the branches ending where the current one starts.
+  std::vector<std::size_t> chain{best};
+  while (c.branches[chain.back()].start_node != src && chain.size() <= c.branches.size()) {
+    const int start = c.branches[chain.back()].start_node;
+    bool found = false;
+    for (std::size_t b = 0; b < c.branches.size() && !found; ++b)
+      if (c.branches[b].end_node == start) {
+        chain.push_back(b);
+        found = true;
+      }
+    if (!found) break;
+  }
+  std::reverse(chain.begin(), chain.end());
+  DuctPath p;
+  double arc = 0.0;
+  for (std::size_t b : chain)
+    for (const CentrelinePoint& q : c.branches[b].points) {
+      if (!p.points_mm.empty()) {
+        const double step = (q.position_mm - p.points_mm.back()).norm();
+        if (step <= 1e-9) continue;  // a node shared by consecutive branches
+        arc += step;
+      }
+      p.points_mm.push_back(q.position_mm);
+      p.arc_mm.push_back(arc);
+    }
+  if (p.points_mm.size() >= 2) p.entry_tangent = (p.points_mm[1] - p.points_mm[0]).normalized();
+  const Eigen::Vector3d t0 = c.branches[chain.front()].points.front().tangent;
+  if (t0.norm() > 0.5) p.entry_tangent = t0.normalized();
+  return p;
+}
+
+void follow_orders(const SimulationModel& model, const DuctPath& path, double insertion_m,
+                   Eigen::VectorXd& orders) {
+  const ChainModel& c = model.chain;
+  const int N = c.n_links;
+  double total_mm = 0.0;
+  for (int i = 1; i <= N; ++i) total_mm += c.length_m[i] * 1e3;
+  Mat3 R = c.base_rotation;
+  Vec3 p = c.base_position_m + R.col(2) * insertion_m;  // joint 1, m
+  double distal_arc = insertion_m * 1e3 - total_mm;    // arc of joint 1 (proximal end of link 1)
+  for (int i = 1; i <= N; ++i) {
+    const double L = c.length_m[i];
+    distal_arc += L * 1e3;
+    // Aim at the next link's distal place: joint i+1 turns about the other axis, so the pair
+    // (i, i+1) acts as one universal joint; aiming link i alone would leave the bend its axis
+    // cannot make to the next x/y joint, which then starts off the path.
+    const double ahead_mm = i < N ? c.length_m[i + 1] * 1e3 : 0.0;
+    const Vec3 target = path.point(distal_arc + ahead_mm) * 1e-3;
+    Vec3 d = R.transpose() * (target - p);
+    double theta = c.axis[i] == JointAxis::X ? std::atan2(-d.y(), d.z()) : std::atan2(d.x(), d.z());
+    const double lim = model.joints[i].limit_rad;
+    theta = std::clamp(theta, -lim, lim);
+    orders[i] = theta;
+    const double cq = std::cos(theta), sq = std::sin(theta);
+    Mat3 Rj;
+    if (c.axis[i] == JointAxis::X) Rj << 1, 0, 0, 0, cq, -sq, 0, sq, cq;
+    else Rj << cq, 0, sq, 0, 1, 0, -sq, 0, cq;
+    R = R * Rj;
+    p += R.col(2) * L;
+  }
+}
+
+}  // namespace endoproto::sim

@@ -1,0 +1,43 @@
+// Trajectory follow-up (paper, section 2.3.3): joint orders computed step by step so that the
+// links follow the duct's centreline as the chain advances.
+//
+// The path is one polyline of the centreline tree, from the source to the farthest end (LPS, mm),
+// extended backwards along the entry tangent (the introducer) and forwards along its last
+// segment. With the head's distal end at arc s_head (the insertion: the head starts at the
+// source), link i's distal end belongs at arc s_head - (L_{i+1} + ... + L_N). Orders are chosen
+// link by link from the base, on the kinematic chain built from the orders already chosen: joint
+// i turns about its one axis so that link i points as nearly as possible at the place of link
+// i+1's distal end on the path (the head: its own), taking the two consecutive joints of
+// perpendicular axes as one universal joint: the angle that maximises the alignment is atan2 of
+// the target direction in the parent frame projected on the plane normal to the axis, clamped
+// to the joint's stop. On a planar arc the bending joints then sit on the path and the others
+// within the sagitta of a two-link chord.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "formats/centreline.hpp"
+#include "stages/simulate/model_from_design.hpp"
+
+namespace endoproto::sim {
+
+struct DuctPath {
+  std::vector<Eigen::Vector3d> points_mm;  // LPS, from the source
+  std::vector<double> arc_mm;              // arc length from the source, increasing
+  Eigen::Vector3d entry_tangent = Eigen::Vector3d::UnitZ();
+
+  // Point at arc length `arc_mm` (extrapolated linearly beyond both ends).
+  Eigen::Vector3d point(double arc_mm) const;
+};
+
+// The path from the source to the end point of largest arc length, through parent branches.
+// Needs a centreline with a source (validated; throws std::invalid_argument otherwise).
+DuctPath farthest_path(const Centreline& c);
+
+// Orders (rad) for joints 1..N into orders_rad ([0] untouched), for the chain's current base
+// placement and insertion `insertion_m`. Allocates nothing.
+void follow_orders(const SimulationModel& model, const DuctPath& path, double insertion_m,
+                   Eigen::VectorXd& orders_rad);
+
+}  // namespace endoproto::sim

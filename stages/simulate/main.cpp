@@ -1,0 +1,203 @@
+// endoproto-simulate: pushes an articulated SMA endoscope design into a duct (distance grid and
+// centreline) or runs the paper's Figure 4 step-order experiment; writes the trajectory (CSV)
+// and a JSON report. Follows stages/common/cli_main.hpp: usage errors exit 2, failures one line on
+// stderr and exit 1, with no output file left behind.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "formats/centreline_io/centreline_io.hpp"
+#include "formats/chain_design.hpp"
+#include "formats/distance_grid_io.hpp"
+#include "formats/error.hpp"
+#include "formats/file_io.hpp"
+#include "formats/trajectory_io.hpp"
+#include "stages/common/cli_main.hpp"
+#include "stages/simulate/duct_run.hpp"
+#include "stages/simulate/step_response.hpp"
+
+using namespace endoproto;
+using namespace endoproto::sim;
+using nlohmann::json;
+
+namespace {
+
+json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json vector_or_null(const std::vector<double>& v) {
+  json a = json::array();
+  for (double x : v) a.push_back(number_or_null(x));
+  return a;
+}
+
+const char* controller_name(ControllerType t) {
+  switch (t) {
+    case ControllerType::Passive: return "passive";
+    case ControllerType::Follow: return "follow";
+    case ControllerType::Agents: return "agents";
+  }
+  return "passive";
+}
+
+// Writes the trajectory, then the report; a failed report removes the trajectory again.
+void write_outputs(const std::filesystem::path& out, const std::optional<std::filesystem::path>& report,
+                   const ChainTrajectory& t, const json& j) {
+  write_trajectory_csv(out, t);
+  if (!report) return;
+  try {
+    write_file_atomic(*report, j.dump(2) + "\n");
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove(out, ec);
+    throw;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Simulate an articulated SMA endoscope (ChainDesign JSON) pushed into a duct (signed "
+      "distance grid, LPS mm, and its centreline), or the paper's Figure 4 step-order experiment "
+      "(--step-order: base held, no duct, no gravity). Writes the trajectory as CSV and a JSON "
+      "report.",
+      "endoproto-simulate"};
+  std::string grid_path, centreline_path, design_path, controller = "passive", out_path, report_path;
+  std::string integrator = "rk4", centreline_frame = "lps", target, frames;
+  double duration = 0.0, dt = 0.0, sample_period = 0.0;
+  std::optional<double> insertion_speed, depth, step_order;
+  int seed = 0;
+  app.add_option("--grid", grid_path, "Signed distance grid (.mha .mhd .nrrd .nhdr), mm, negative in the lumen");
+  app.add_option("--centreline", centreline_path, "Centreline of the duct (.vtp .csv .json .mrk.json)");
+  app.add_option("--centreline-frame", centreline_frame,
+                 "Frame of a centreline file that records none (VMTK writes RAS)")
+      ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))->capture_default_str();
+  app.add_option("--design", design_path, "Chain design (endoproto-chain-design JSON)")->required();
+  app.add_option("--controller", controller, "passive | follow | agents")
+      ->check(CLI::IsMember({"passive", "follow", "agents"}))->capture_default_str();
+  app.add_option("--duration", duration, "Simulated time, s (default: 10, or 3 with --step-order)");
+  app.add_option("--insertion-speed", insertion_speed, "Insertion speed, mm/s (default: the design's)");
+  auto* depth_opt = app.add_option("--depth", depth, "Stop when the insertion reaches this depth, mm");
+  auto* target_opt = app.add_option("--target", target, "Target point X,Y,Z (LPS mm)");
+  depth_opt->excludes(target_opt);
+  app.add_option("--dt", dt, "Time step, s (default: stable_time_step of the model)");
+  app.add_option("--integrator", integrator,
+                 "rk4 (default: fourth order, stable on undamped modes) | rk2 | semi-implicit "
+                 "(first order, implicit joint damping: for light links at larger steps)")
+      ->check(CLI::IsMember({"rk2", "rk4", "semi-implicit"}))->capture_default_str();
+  app.add_option("--seed", seed, "Random seed (the simulation is deterministic; kept for scripts)");
+  app.add_option("--sample-period", sample_period, "Trajectory sampling period, s (default 0.01, 0.001 with --step-order)");
+  app.add_option("--out", out_path, "Trajectory output (.csv)")->required();
+  app.add_option("--report", report_path, "Report output (.json)");
+  app.add_option("--frames", frames, "Folder for PNG snapshots");
+  auto* step_opt = app.add_option("--step-order", step_order, "Figure 4 experiment: order every joint DEG at t = 0");
+  step_opt->excludes("--grid")->excludes("--centreline");
+  endoproto::cli::CommonFlags common;
+  endoproto::cli::add_common_flags(app, common);
+
+  return endoproto::cli::run(app, argc, argv, [&]() -> int {
+    if (file_extension(out_path) != ".csv")
+      fail(out_path, "--out", "only .csv trajectories are written (the .vtp time series is not implemented)");
+    if (!frames.empty()) fail(frames, "--frames", "PNG snapshots are not implemented");
+    if (!target.empty()) fail(target, "--target", "target points are not implemented; use --depth");
+    if (!(dt >= 0.0) || !std::isfinite(dt)) fail("--dt", "value", "must be a finite positive step");
+    const std::optional<std::filesystem::path> report =
+        report_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(report_path);
+    const ChainDesign design = read_chain_design(design_path);
+    SimulationModel model = model_from_design(design, design_path);
+    const Integrator integ = integrator == "rk2"             ? Integrator::RK2
+                             : integrator == "semi-implicit" ? Integrator::SemiImplicit
+                                                             : Integrator::RK4;
+    const auto wall0 = std::chrono::steady_clock::now();
+    auto wall_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
+
+    json j;
+    j["links"] = model.chain.n_links;
+    if (step_order) {
+      if (!std::isfinite(*step_order) || std::abs(*step_order) > 180.0)
+        fail("--step-order", "value", "must be a finite angle within 180 degrees");
+      StepOrderOptions so;
+      so.order_deg = *step_order;
+      so.duration_s = duration > 0 ? duration : 3.0;
+      so.dt_s = dt > 0 ? dt : stable_time_step(model, false, integ);
+      so.integrator = integ;
+      if (sample_period > 0) so.sample_period_s = sample_period;
+      const StepOrderResult r = run_step_order(model, so);
+      const double wall = wall_s();
+      j["controller"] = "step_order";
+      j["order_deg"] = so.order_deg;
+      j["dt_s"] = so.dt_s;
+      j["integrator"] = integrator;
+      j["simulated_time_s"] = r.simulated_time_s;
+      j["wall_time_s"] = wall;
+      j["real_time_factor"] = r.simulated_time_s / wall;
+      j["steps"] = r.steps;
+      j["reached_depth_mm"] = 0.0;
+      j["reached_target"] = nullptr;
+      j["max_contact_force_N"] = 0.0;
+      j["mean_contact_force_N"] = 0.0;
+      j["contact_impulse_Ns"] = 0.0;
+      j["max_penetration_mm"] = 0.0;
+      j["max_centreline_deviation_mm"] = nullptr;
+      j["sma_energy_J"] = r.sma_energy_J;
+      j["response_band"] = so.band;
+      j["response_time_s"] = vector_or_null(r.response_time_s);
+      j["steady_error_deg"] = vector_or_null(r.steady_error_deg);
+      j["overshoot_deg"] = vector_or_null(r.overshoot_deg);
+      j["rms_deviation_deg"] = vector_or_null(r.rms_deviation_deg);
+      write_outputs(out_path, report, r.trajectory, j);
+      return 0;
+    }
+
+    if (grid_path.empty() || centreline_path.empty())
+      fail("endoproto-simulate", "--grid/--centreline", "both are required unless --step-order is given");
+    if (controller == "agents")
+      fail(design_path, "--controller", "the agents controller is not implemented yet; use passive or follow");
+    const DistanceGrid grid = read_distance_grid(grid_path);
+    CentrelineReadOptions co;
+    co.file_frame = *parse_frame(centreline_frame);
+    const Centreline cl = read_centreline(centreline_path, co);
+    const DuctEntry entry = duct_entry(cl, grid, chain_length_mm(design), centreline_path);
+    place_at_entry(model, entry);
+
+    DuctRunOptions o;
+    o.sim.grid = &grid;
+    o.sim.integrator = integ;
+    o.sim.dt_s = dt > 0 ? dt : stable_time_step(model, true, integ);
+    o.sim.base = BaseDrive::Speed;
+    o.controller = controller == "follow" ? ControllerType::Follow : ControllerType::Passive;
+    const double speed_mm_s = insertion_speed ? *insertion_speed : design.base.insertion_speed_mm_per_s;
+    if (!std::isfinite(speed_mm_s)) fail("--insertion-speed", "value", "must be finite");
+    o.sim.insertion_speed_m_s = speed_mm_s * 1e-3;
+    o.sim.max_insertion_force_N = design.base.max_insertion_force_N;
+    o.duration_s = duration > 0 ? duration : 10.0;
+    o.depth_mm = depth;
+    if (sample_period > 0) o.sample_period_s = sample_period;
+    const DuctRunResult r = run_in_duct(model, cl, entry, o);
+    const double wall = wall_s();
+    j["controller"] = controller_name(o.controller);
+    j["dt_s"] = o.sim.dt_s;
+    j["integrator"] = integrator;
+    j["simulated_time_s"] = r.simulated_time_s;
+    j["wall_time_s"] = wall;
+    j["real_time_factor"] = r.simulated_time_s / wall;
+    j["steps"] = r.steps;
+    j["reached_depth_mm"] = r.reached_depth_mm;
+    j["reached_target"] = r.reached_target;
+    j["time_to_target_s"] = r.time_to_target_s ? json(*r.time_to_target_s) : json(nullptr);
+    j["stalled"] = r.stalled;
+    j["stall_time_s"] = r.stalled ? json(r.stall_time_s) : json(nullptr);
+    j["max_contact_force_N"] = r.max_contact_force_N;
+    j["mean_contact_force_N"] = r.mean_contact_force_N;
+    j["contact_impulse_Ns"] = r.contact_impulse_Ns;
+    j["max_penetration_mm"] = r.max_penetration_mm;
+    j["max_centreline_deviation_mm"] = r.max_centreline_deviation_mm;
+    j["sma_energy_J"] = r.sma_energy_J;
+    write_outputs(out_path, report, r.trajectory, j);
+    return 0;
+  });
+}

@@ -1,0 +1,78 @@
+// Trajectory follow-up orders against analytic centrelines.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "stages/simulate/dynamics.hpp"
+#include "stages/simulate/follow.hpp"
+
+using namespace endoproto;
+using namespace endoproto::sim;
+
+namespace {
+
+// A quarter circle of radius R (mm) in the y-z plane, leaving the origin along +z and bending
+// towards -y: c(a) = (0, -R (1 - cos(a / R)), R sin(a / R)).
+Centreline arc_centreline(double R) {
+  Centreline c;
+  CentrelineBranch b;
+  for (int k = 0; k <= 200; ++k) {
+    const double a = 0.5 * std::numbers::pi * R * k / 200.0;
+    CentrelinePoint p;
+    p.position_mm = Eigen::Vector3d(0, -R * (1 - std::cos(a / R)), R * std::sin(a / R));
+    p.radius_mm = 5.0;
+    b.points.push_back(p);
+  }
+  c.branches.push_back(b);
+  build_nodes(c);
+  return c;
+}
+
+}  // namespace
+
+TEST(Follow, PathPointsFollowTheArcAndItsExtensions) {
+  const DuctPath path = farthest_path(arc_centreline(60.0));
+  const double R = 60.0;
+  // Chords of 0.47 mm on a 60 mm radius: the polyline is within R (1 - cos(dtheta / 2)) of the
+  // circle, 5e-4 mm; arcs differ from the circle's by a relative 1e-5.
+  const Eigen::Vector3d p = path.point(30.0);
+  EXPECT_NEAR(p.y(), -R * (1 - std::cos(0.5)), 2e-3);
+  EXPECT_NEAR(p.z(), R * std::sin(0.5), 2e-3);
+  // Behind the source: along the entry tangent, one-sided at the first point (tilted by half a
+  // chord angle, 0.0039 rad): within 10 mm * 0.0039 = 0.04 mm of the circle's tangent +z.
+  EXPECT_NEAR((path.point(-10.0) - Eigen::Vector3d(0, 0, -10)).norm(), 0.0, 0.045);
+}
+
+TEST(Follow, OrdersPlaceTheKinematicChainOnTheArc) {
+  // Six 10 mm links, fully inserted (the head's tip at arc 60 mm), on the 60 mm arc in the y-z
+  // plane: a bend about x, so only the x joints (odd) bend and the y joints stay straight.
+  ChainDesign d;
+  d.links.lengths_mm.assign(6, 10.0);
+  SimulationModel m = model_from_design(d);
+  m.chain.base_position_m = Vec3(0, 0, -0.060);  // head at the source when s = 0
+  const DuctPath path = farthest_path(arc_centreline(60.0));
+  Eigen::VectorXd orders = Eigen::VectorXd::Zero(7);
+  follow_orders(m, path, 0.060, orders);
+  for (int j = 2; j <= 6; j += 2) EXPECT_NEAR(orders[j], 0.0, 1e-12) << j;
+  ChainData data(m.chain);
+  Eigen::VectorXd q = orders, qd = Eigen::VectorXd::Zero(7);
+  q[0] = 0.060;
+  forward_kinematics(m.chain, data, q, qd);
+  // Truth: the arc. Each x joint turns two collinear links along a 20 mm chord: their shared
+  // middle joint sits inside the circle by the chord's sagitta, R - sqrt(R^2 - 10^2) = 0.84 mm.
+  const double R = 60.0, sagitta = R - std::sqrt(R * R - 100.0);
+  const Eigen::Vector3d centre(0, -R, 0);
+  for (int b = 1; b <= 6; ++b) {
+    const Eigen::Vector3d tip = (data.world_p[b] + data.world_R[b] * Vec3(0, 0, 0.010)) * 1e3;
+    EXPECT_NEAR((tip - centre).norm(), R, sagitta + 0.05) << "link " << b;
+    // The pairs' ends (links 2, 4, 6) lie on the arc: 0.05 mm covers the polyline's chords.
+    if (b % 2 == 0) {
+      EXPECT_NEAR((tip - centre).norm(), R, 0.05) << "link " << b;
+    }
+    EXPECT_NEAR(tip.x(), 0.0, 1e-9);
+  }
+  // The head's tip reaches its place on the path (arc 60 mm) within the same bound.
+  const Eigen::Vector3d head = (data.world_p[6] + data.world_R[6] * Vec3(0, 0, 0.010)) * 1e3;
+  EXPECT_LT((head - path.point(60.0)).norm(), sagitta + 0.05);
+}

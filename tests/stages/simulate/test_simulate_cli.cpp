@@ -1,0 +1,179 @@
+// endoproto-simulate end to end: the Figure 4 mode, a passive run in a straight tube (analytic
+// insertion, no contact), and bad input refused with one line, exit 1, no output left behind.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "formats/centreline_io/centreline_io.hpp"
+#include "formats/chain_design.hpp"
+#include "formats/distance_grid_io.hpp"
+#include "formats/trajectory_io.hpp"
+
+using namespace endoproto;
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path kBin = fs::path(ENDOPROTO_BIN_DIR) / "endoproto-simulate";
+
+fs::path work_dir() {
+  const fs::path d = fs::temp_directory_path() / "endoproto-test-simulate-cli";
+  fs::create_directories(d);
+  return d;
+}
+
+struct CliRun {
+  int code;
+  std::string err;
+};
+
+CliRun run(const std::string& args) {
+  const fs::path err = work_dir() / "stderr.txt";
+  const std::string cmd = kBin.string() + " " + args + " 2> " + err.string();
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(err);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WEXITSTATUS(status), ss.str()};
+}
+
+fs::path write_design(const std::string& name, std::vector<double> lengths) {
+  ChainDesign d;
+  d.links.lengths_mm = std::move(lengths);
+  const fs::path p = work_dir() / name;
+  write_chain_design(p, d);
+  return p;
+}
+
+// A straight tube of radius 4 mm along +z (LPS), z in [-5, 95] mm: phi = r - 4.
+void write_tube(const fs::path& grid_path, const fs::path& centreline_path, double cl_offset_mm) {
+  DistanceGrid g;
+  g.geometry.size = {29, 29, 201};
+  g.geometry.spacing_mm = {0.5, 0.5, 0.5};
+  g.geometry.origin_mm = {-7, -7, -5};
+  g.distance_mm.resize(static_cast<size_t>(g.geometry.voxel_count()));
+  for (std::int64_t k = 0; k < 201; ++k)
+    for (std::int64_t j = 0; j < 29; ++j)
+      for (std::int64_t i = 0; i < 29; ++i) {
+        const Eigen::Vector3d p = g.geometry.world_from_index(Eigen::Vector3d(i, j, k));
+        g.distance_mm[static_cast<size_t>(g.geometry.linear_index(i, j, k))] =
+            static_cast<float>(std::hypot(p.x(), p.y()) - 4.0);
+      }
+  write_distance_grid(grid_path, g);
+  Centreline c;
+  CentrelineBranch b;
+  for (int z = 0; z <= 80; ++z) {
+    CentrelinePoint pt;
+    pt.position_mm = Eigen::Vector3d(cl_offset_mm, 0, z);
+    pt.radius_mm = 4.0;
+    b.points.push_back(pt);
+  }
+  c.branches.push_back(b);
+  build_nodes(c);
+  write_centreline(centreline_path, c);
+}
+
+}  // namespace
+
+TEST(SimulateCli, StepOrderWritesTrajectoryAndReport) {
+  const fs::path design = write_design("three.json", {10, 10, 10});
+  const fs::path out = work_dir() / "step.csv", report = work_dir() / "step.json";
+  fs::remove(out);
+  fs::remove(report);
+  const CliRun r = run("--design " + design.string() + " --step-order 5 --duration 0.5 --out " +
+                    out.string() + " --report " + report.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const ChainTrajectory t = read_trajectory_csv(out);
+  EXPECT_EQ(t.links, 3);
+  EXPECT_NEAR(t.time_s.back(), 0.5, 1e-9);
+  std::ifstream in(report);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const char* key : {"controller", "links", "simulated_time_s", "wall_time_s", "real_time_factor",
+                          "steps", "reached_depth_mm", "reached_target", "max_contact_force_N",
+                          "mean_contact_force_N", "contact_impulse_Ns", "max_penetration_mm",
+                          "max_centreline_deviation_mm", "sma_energy_J", "response_time_s",
+                          "steady_error_deg"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["links"], 3);
+  EXPECT_EQ(j["response_time_s"].size(), 3u);
+  EXPECT_GT(j["sma_energy_J"].get<double>(), 0.0);
+  // The final angles of the trajectory are those the report measured.
+  const double last = t.angle_deg(t.samples() - 1, 3);
+  EXPECT_GT(last, 0.0);
+}
+
+TEST(SimulateCli, PassiveRunInAStraightTubeAdvancesWithoutContact) {
+  const fs::path design = write_design("tube.json", {10, 10, 10});
+  const fs::path grid = work_dir() / "tube.mha", cl = work_dir() / "tube-cl.json";
+  write_tube(grid, cl, 0.0);
+  const fs::path out = work_dir() / "tube.csv", report = work_dir() / "tube-report.json";
+  const CliRun r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+                    design.string() + " --controller passive --insertion-speed 10 --duration 1 --out " +
+                    out.string() + " --report " + report.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(report);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  // Truth: s = v (t - T_ramp / 2) after the 0.05 s half-cosine ramp; tolerance 1e-6 mm.
+  const double t_end = j["simulated_time_s"].get<double>();
+  EXPECT_NEAR(t_end, 1.0, 1e-3);
+  EXPECT_NEAR(j["reached_depth_mm"].get<double>(), 10.0 * (t_end - 0.025), 1e-6);
+  // A straight chain on the axis of a 4 mm tube never touches it (link radius 1.5 mm).
+  EXPECT_EQ(j["max_contact_force_N"].get<double>(), 0.0);
+  EXPECT_LT(j["max_centreline_deviation_mm"].get<double>(), 1e-9);
+  EXPECT_EQ(j["controller"], "passive");
+  EXPECT_FALSE(j["reached_target"].get<bool>());
+
+  // --depth stops the run once reached.
+  const CliRun r2 = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+                     design.string() + " --insertion-speed 10 --depth 5 --duration 2 --out " +
+                     out.string() + " --report " + report.string());
+  ASSERT_EQ(r2.code, 0) << r2.err;
+  std::ifstream in2(report);
+  const nlohmann::json j2 = nlohmann::json::parse(in2);
+  EXPECT_TRUE(j2["reached_target"].get<bool>());
+  EXPECT_NEAR(j2["reached_depth_mm"].get<double>(), 5.0, 0.01);  // within one step of travel
+}
+
+TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
+  const fs::path grid = work_dir() / "tube2.mha", cl = work_dir() / "tube2-cl.json";
+  write_tube(grid, cl, 0.0);
+  const fs::path out = work_dir() / "never.csv", report = work_dir() / "never.json";
+  auto expect_refused = [&](const std::string& args, const std::string& needle) {
+    fs::remove(out);
+    fs::remove(report);
+    const CliRun r = run(args + " --out " + out.string() + " --report " + report.string());
+    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(fs::exists(report));
+  };
+  // Zero length: the design reader names the file and the field.
+  const fs::path bad = work_dir() / "bad.json";
+  {
+    std::ofstream(bad) << R"({"format": "endoproto-chain-design", "version": 1,
+                             "links": {"lengths_mm": [10, 0, 10]}})";
+  }
+  expect_refused("--design " + bad.string() + " --step-order 10", "links.lengths_mm");
+  // Nine links of 10 mm do not fit the 80 mm centreline.
+  const fs::path long_design = write_design("long.json", std::vector<double>(9, 10.0));
+  expect_refused("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+                     long_design.string(), "more links than the duct can hold");
+  // A centreline 5 mm off axis lies outside the 4 mm lumen.
+  const fs::path off_cl = work_dir() / "off-cl.json";
+  write_tube(grid, off_cl, 5.0);
+  const fs::path ok_design = write_design("ok.json", {10, 10});
+  expect_refused("--grid " + grid.string() + " --centreline " + off_cl.string() + " --design " +
+                     ok_design.string(), "outside the grid's lumen");
+  expect_refused("--design " + ok_design.string(), "--grid");
+  // Usage errors (unknown flag) exit 2 under the shared command-line contract.
+  const CliRun usage = run("--design " + ok_design.string() + " --step-order 5 --no-such-flag --out " + out.string());
+  EXPECT_EQ(usage.code, 2) << usage.err;
+  EXPECT_FALSE(fs::exists(out));
+}
