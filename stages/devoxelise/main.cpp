@@ -1,0 +1,361 @@
+// endoproto-devoxelise INPUT --mesh OUT --grid OUT [options]: the devoxelise stage's command
+// line. Reads the volume, runs the library, writes every output to a temporary name beside its
+// target and renames them all at the end, so a failed run leaves no output behind.
+#include <CLI/CLI.hpp>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "formats/distance_grid_io.hpp"
+#include "formats/error.hpp"
+#include "formats/file_io.hpp"
+#include "formats/frame.hpp"
+#include "formats/mesh_io/mesh_io.hpp"
+#include "formats/volume_io/volume_io.hpp"
+#include "stages/devoxelise/devoxelise.hpp"
+
+namespace fs = std::filesystem;
+using namespace endoproto;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::vector<double> parse_triple(const std::string& text, const char* option) {
+  std::vector<double> v;
+  std::stringstream s(text);
+  std::string item;
+  while (std::getline(s, item, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      fail(option, "", "expected three numbers X,Y,Z, got '" + text + "'");
+    }
+  }
+  if (v.size() != 3) fail(option, "", "expected three numbers X,Y,Z, got '" + text + "'");
+  return v;
+}
+
+void require_extension(const std::string& path, const char* option, const std::set<std::string>& allowed) {
+  const std::string ext = file_extension(path);
+  if (allowed.count(ext)) return;
+  std::string list;
+  for (const auto& a : allowed) list += (list.empty() ? "" : " ") + a;
+  fail(path, option, "unsupported extension '" + ext + "' (expected one of: " + list + ")");
+}
+
+// OUT.ext -> OUT.tmp.<pid>.ext beside it: the writers pick the encoding from the extension, and
+// the same folder makes the final rename atomic.
+fs::path temporary_for(const fs::path& final_path) {
+  const std::string name = final_path.filename().string();
+  const std::string ext = file_extension(final_path);
+  const std::string stem = name.substr(0, name.size() - ext.size());
+  return final_path.parent_path() / (stem + ".tmp." + std::to_string(::getpid()) + ext);
+}
+
+// Shows progress on a terminal for steps that last more than a second; silent otherwise.
+class ProgressPrinter {
+ public:
+  ProgressPrinter() : tty_(::isatty(STDERR_FILENO) != 0) {}
+  void operator()(std::string_view step, double fraction) {
+    if (!tty_) return;
+    const auto now = Clock::now();
+    if (step != step_) {
+      finish();
+      step_ = std::string(step);
+      start_ = now;
+      shown_ = false;
+    }
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    if (fraction >= 1.0) {
+      if (shown_) std::fprintf(stderr, "\rdevoxelise: %-12s done in %.1f s\n", step_.c_str(), elapsed);
+      shown_ = false;
+      step_.clear();
+      return;
+    }
+    if (elapsed < 1.0 || std::chrono::duration<double>(now - last_).count() < 0.2) return;
+    last_ = now;
+    shown_ = true;
+    std::fprintf(stderr, "\rdevoxelise: %-12s %3.0f%%", step_.c_str(), 100.0 * fraction);
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (shown_) std::fprintf(stderr, "\n");
+    shown_ = false;
+  }
+
+ private:
+  bool tty_;
+  std::string step_;
+  Clock::time_point start_, last_;
+  bool shown_ = false;
+};
+
+// Runs a writer on the temporary of `final_path`; an error names the final path, which is the
+// one the user gave.
+void write_via_temporary(const fs::path& tmp, const fs::path& final_path,
+                         const std::function<void(const fs::path&)>& write) {
+  try {
+    write(tmp);
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    const std::string t = tmp.string(), f = final_path.string();
+    for (size_t at = what.find(t); at != std::string::npos; at = what.find(t, at + f.size())) what.replace(at, t.size(), f);
+    throw std::runtime_error(what);
+  }
+}
+
+// Peak resident memory of the process so far, MiB (Linux reports kilobytes).
+double peak_memory_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
+
+nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+template <class T> nlohmann::json arr3(const std::array<T, 3>& a) { return {a[0], a[1], a[2]}; }
+
+nlohmann::json report_json(const DevoxeliseReport& r, const std::string& input, const DevoxeliseParams& p,
+                           const std::vector<std::pair<std::string, std::string>>& outputs,
+                           const std::vector<StepTime>& timings, double peak_before_write_mib) {
+  using nlohmann::json;
+  json j;
+  j["input"] = {{"path", input},
+                {"size", arr3(r.scan.size)},
+                {"spacing_mm", vec(r.scan.spacing_mm)},
+                {"origin_mm", vec(r.scan.origin_mm)},
+                {"direction", {vec(r.scan.direction.col(0)), vec(r.scan.direction.col(1)), vec(r.scan.direction.col(2))}},
+                {"pixel_type", pixel_type_name(r.pixel_type)},
+                {"data_range", {r.data_min, r.data_max}},
+                {"frame", "LPS"}};
+  j["parameters"] = {{"iso", r.iso},
+                     {"iso_from_otsu", r.iso_from_otsu},
+                     {"inside", r.inside == InsideSide::Above ? "above" : "below"},
+                     {"seed_mm", r.seed_mm ? vec(*r.seed_mm) : json(nullptr)},
+                     {"smooth_sigma_mm", r.smooth_sigma_mm},
+                     {"grid_spacing_mm", vec(r.grid.spacing_mm)},
+                     {"band_mm", r.band_mm},
+                     {"threads", r.threads},
+                     {"cleanup", p.cleanup},
+                     {"remesh_edge_mm", p.cleanup ? p.cleanup_options.remesh_edge_mm : 0.0}};
+  j["voxels"] = {{"below_threshold", r.counts.threshold_voxels},
+                 {"components", r.counts.components},
+                 {"kept_component", r.counts.component_voxels},
+                 {"holes_filled", r.counts.hole_voxels},
+                 {"lumen", r.counts.kept_voxels},
+                 {"seed_voxel", r.counts.seed_voxel[0] >= 0 ? arr3(r.counts.seed_voxel) : json(nullptr)}};
+  j["lumen_volume_mm3"] = r.lumen_volume_mm3;
+  const MeshMeasures& m = r.mesh;
+  j["mesh"] = {{"vertices", m.vertices},
+               {"faces", m.faces},
+               {"area_mm2", m.area_mm2},
+               {"enclosed_volume_mm3", m.enclosed_volume_mm3},
+               {"boundary_edges", m.boundary_edges},
+               {"nonmanifold_edges", m.nonmanifold_edges},
+               {"nonmanifold_vertices", m.nonmanifold_vertices},
+               {"misoriented_edges", m.misoriented_edges},
+               {"degenerate_faces", m.degenerate_faces},
+               {"euler_characteristic", m.euler_characteristic},
+               {"components", m.components},
+               {"genus", m.genus()},
+               {"cap_faces", m.cap_faces}};
+  j["grid"] = {{"size", arr3(r.grid.size)},
+               {"spacing_mm", vec(r.grid.spacing_mm)},
+               {"origin_mm", vec(r.grid.origin_mm)},
+               {"resampled", !r.grid_is_scan_grid},
+               {"band_candidates", r.band.candidates},
+               {"exact_points", r.band.exact_points},
+               {"sign_disagreements", r.band.sign_disagreements},
+               {"min_mm", r.grid_min_mm},
+               {"max_mm", r.grid_max_mm}};
+  json out = json::object();
+  for (const auto& [k, v] : outputs) out[k] = v;
+  j["outputs"] = out;
+  json t = json::object();
+  double total = 0.0;
+  for (const auto& s : timings) {
+    t[s.step] = s.seconds;
+    total += s.seconds;
+  }
+  t["total"] = total;
+  j["timings_s"] = t;
+  j["memory"] = {{"peak_before_write_mib", peak_before_write_mib},
+                 {"peak_mib", peak_memory_mib()},
+                 {"input_as_float32_mib", static_cast<double>(r.scan.voxel_count()) * 4.0 / (1024.0 * 1024.0)}};
+  return j;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Devoxelise a scan: segment the duct's lumen, extract its watertight surface mesh (caps "
+      "flagged where it leaves the volume) and an exact signed-distance grid (mm, negative inside) "
+      "whose zero level set is the mesh. Points are LPS mm (the project frame).",
+      "endoproto-devoxelise"};
+  std::string input, mesh_path, grid_path, mask_path, report_path, inside = "above", seed_text, frame = "lps",
+                                                                    slice_spacing_text;
+  double iso = 0.0, smooth = 0.0, grid_spacing = 0.0, band = 0.0, remesh = 0.0;
+  bool otsu = false, cleanup = false, compress = false;
+  int threads = 0;
+  app.add_option("input", input,
+                 "Volume to read: .mha .mhd .nrrd .nhdr .nii .nii.gz, a DICOM folder, or a folder or glob of slices")
+      ->required();
+  app.add_option("--mesh", mesh_path, "Output surface mesh (.vtp .stl .ply .obj)")->required();
+  app.add_option("--grid", grid_path, "Output signed-distance grid, float32 mm (.nrrd .mha)")->required();
+  auto* iso_opt = app.add_option("--iso", iso, "Intensity of the wall (default: Otsu's threshold)");
+  auto* otsu_opt = app.add_flag("--otsu", otsu, "Threshold by Otsu's method (the default)");
+  iso_opt->excludes(otsu_opt);
+  app.add_option("--inside", inside,
+                 "Which side of the iso value is the lumen: above (bright lumen, MR/CT angiography) or "
+                 "below (a level set, negative inside, with --iso 0)")
+      ->check(CLI::IsMember({"above", "below"}, CLI::ignore_case))
+      ->capture_default_str();
+  app.add_option("--seed", seed_text, "X,Y,Z in mm (LPS): keep the component holding this point (default: the largest)");
+  app.add_option("--mask", mask_path, "Output lumen mask, uint8 0/1 on the scan grid (.nrrd .mha .nii .nii.gz)");
+  app.add_option("--smooth", smooth, "Gaussian pre-smoothing sigma, mm (0 = none)")->capture_default_str();
+  app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing)");
+  app.add_option("--band", band, "Half-width of the exact narrow band, mm (default: 3 grid voxels, at least half a voxel's diagonal)");
+  app.add_option("--report", report_path, "Output JSON report: inputs, parameters, counts, mesh stats, timings");
+  app.add_option("--threads", threads, "Threads (0 = all cores)")->capture_default_str();
+  app.add_flag("--cleanup", cleanup, "Clean the mesh with CGAL (degenerate faces, orientation)");
+  app.add_option("--remesh", remesh, "Isotropic CGAL remeshing to this edge length, mm (implies --cleanup; 0 = off)")
+      ->capture_default_str();
+  app.add_flag("--compress", compress, "Compress the distance grid (smaller file, slower write)");
+  app.add_option("--frame", frame, "Frame of the mesh file's coordinates")
+      ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
+      ->capture_default_str();
+  app.add_option("--slice-spacing", slice_spacing_text, "SX,SY,SZ in mm for slice folders, which carry no geometry");
+  CLI11_PARSE(app, argc, argv);
+
+  std::vector<std::pair<fs::path, fs::path>> pending;  // (temporary, final)
+  ProgressPrinter printer;
+  try {
+    require_extension(mesh_path, "--mesh", {".vtp", ".stl", ".ply", ".obj"});
+    require_extension(grid_path, "--grid", {".nrrd", ".mha"});
+    if (!mask_path.empty()) require_extension(mask_path, "--mask", {".nrrd", ".mha", ".nii", ".nii.gz"});
+    if (!report_path.empty()) require_extension(report_path, "--report", {".json"});
+    {
+      std::set<fs::path> seen;
+      for (const auto& p : {mesh_path, grid_path, mask_path, report_path}) {
+        if (p.empty()) continue;
+        const fs::path norm = fs::absolute(p).lexically_normal();
+        if (!seen.insert(norm).second) fail(p, "outputs", "the same file is named by two outputs");
+        if (norm == fs::absolute(input).lexically_normal()) fail(p, "outputs", "an output would overwrite the input");
+      }
+    }
+
+    DevoxeliseParams params;
+    if (iso_opt->count() > 0) params.iso = iso;
+    params.inside = (inside == "below" || inside == "BELOW") ? InsideSide::Below : InsideSide::Above;
+    if (!seed_text.empty()) {
+      const auto s = parse_triple(seed_text, "--seed");
+      params.seed_mm = Eigen::Vector3d(s[0], s[1], s[2]);
+    }
+    params.smooth_sigma_mm = smooth;
+    if (app.count("--grid-spacing") > 0) params.grid_spacing_mm = grid_spacing;
+    if (app.count("--band") > 0) params.band_mm = band;
+    params.threads = threads;
+    params.cleanup = cleanup || remesh > 0.0;
+    params.cleanup_options.remesh_edge_mm = remesh;
+    params.where = input;
+
+    VolumeReadOptions read_options;
+    if (!slice_spacing_text.empty()) {
+      const auto s = parse_triple(slice_spacing_text, "--slice-spacing");
+      read_options.slice_spacing_mm = Eigen::Vector3d(s[0], s[1], s[2]);
+    }
+    std::vector<StepTime> timings;
+    auto t0 = Clock::now();
+    printer("read", 0.0);
+    Volume volume = read_volume(input, read_options);
+    printer("read", 1.0);
+    timings.push_back({"read", std::chrono::duration<double>(Clock::now() - t0).count()});
+
+    DevoxeliseResult result =
+        devoxelise(std::move(volume), params, [&](std::string_view step, double f) { printer(step, f); });
+    timings.insert(timings.end(), result.report.timings.begin(), result.report.timings.end());
+    const double peak_before_write = peak_memory_mib();
+
+    t0 = Clock::now();
+    printer("write", 0.0);
+    std::vector<std::pair<std::string, std::string>> outputs;
+    // Smallest first, each freed once written, so that the grid - the largest - is written with
+    // nothing else held (peak memory).
+    {
+      const fs::path tmp = temporary_for(mesh_path);
+      pending.push_back({tmp, mesh_path});
+      MeshWriteOptions mo;
+      mo.file_frame = *parse_frame(frame);
+      write_via_temporary(tmp, mesh_path, [&](const fs::path& t) { write_mesh(t, result.mesh, mo); });
+      outputs.push_back({"mesh", mesh_path});
+      result.mesh = SurfaceMesh{};
+    }
+    if (!mask_path.empty()) {
+      const fs::path tmp = temporary_for(mask_path);
+      pending.push_back({tmp, mask_path});
+      VolumeWriteOptions vo;
+      vo.compress = true;
+      write_via_temporary(tmp, mask_path, [&](const fs::path& t) { write_volume(t, result.mask, vo); });
+      outputs.push_back({"mask", mask_path});
+    }
+    result.mask = Volume{};
+    {
+      const fs::path tmp = temporary_for(grid_path);
+      pending.push_back({tmp, grid_path});
+      // write_distance_grid would copy the grid into a volume; moving it in saves that copy.
+      validate_distance_grid(result.grid, grid_path);
+      Volume grid_volume;
+      grid_volume.geometry = result.grid.geometry;
+      grid_volume.voxels = std::move(result.grid.distance_mm);
+      result.grid = DistanceGrid{};
+      VolumeWriteOptions vo;
+      vo.compress = compress;
+      write_via_temporary(tmp, grid_path, [&](const fs::path& t) { write_volume(t, grid_volume, vo); });
+      outputs.push_back({"grid", grid_path});
+    }
+    printer("write", 1.0);
+    timings.push_back({"write", std::chrono::duration<double>(Clock::now() - t0).count()});
+    if (!report_path.empty()) {
+      const fs::path tmp = temporary_for(report_path);
+      pending.push_back({tmp, report_path});
+      outputs.push_back({"report", report_path});
+      const std::string text = report_json(result.report, input, params, outputs, timings, peak_before_write).dump(2) + "\n";
+      write_via_temporary(tmp, report_path, [&](const fs::path& t) { write_file_atomic(t, text); });
+    }
+    // All written: rename them into place. Should a rename fail, the outputs already renamed are
+    // removed as well, so that the run leaves no partial set of outputs.
+    std::vector<fs::path> renamed;
+    for (const auto& [tmp, final_path] : pending) {
+      std::error_code ec;
+      fs::rename(tmp, final_path, ec);
+      if (ec) {
+        for (const auto& r : renamed) fs::remove(r, ec);
+        fail(final_path.string(), "rename", ec.message());
+      }
+      renamed.push_back(final_path);
+    }
+    pending.clear();
+    for (const auto& [kind, path] : outputs) std::cout << kind << ": " << path << "\n";
+    return 0;
+  } catch (const std::exception& e) {
+    printer.finish();
+    for (const auto& [tmp, final_path] : pending) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+    }
+    std::cerr << "endoproto-devoxelise: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,178 @@
+// endoproto-devoxelise as a user runs it: outputs read back through the formats, the report
+// parsed, and every kind of bad input answered by one line naming the file and the field, exit
+// code 1, and no output (nor temporary) left in the folder.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "devoxelise_test_support.hpp"
+#include "formats/distance_grid_io.hpp"
+#include "formats/mesh_io/mesh_io.hpp"
+#include "formats/volume_io/volume_io.hpp"
+#include "stages/devoxelise/mesh_measures.hpp"
+
+namespace fs = std::filesystem;
+using namespace endoproto;
+using namespace devox_test;
+
+namespace {
+
+const fs::path kExe = fs::path(ENDOPROTO_BIN_DIR) / "endoproto-devoxelise";
+
+struct CommandResult {
+  int code = -1;
+  std::string err;
+};
+
+class DevoxeliseCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(fs::exists(kExe)) << kExe << " is not built";
+    dir_ = fs::temp_directory_path() /
+           ("devoxelise-cli-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  CommandResult run(const std::string& args) const {
+    const fs::path err = dir_ / "stderr.txt";
+    const std::string cmd = kExe.string() + " " + args + " > /dev/null 2> " + err.string();
+    const int status = std::system(cmd.c_str());
+    CommandResult r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::ifstream f(err);
+    std::stringstream s;
+    s << f.rdbuf();
+    r.err = s.str();
+    fs::remove(err);
+    return r;
+  }
+
+  // Files in the folder other than the inputs the test wrote.
+  std::vector<std::string> leftovers(const std::set<std::string>& inputs) const {
+    std::vector<std::string> out;
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (!inputs.count(e.path().filename().string())) out.push_back(e.path().filename().string());
+    return out;
+  }
+
+  // A 0.5 mm level-set sphere of radius 3 mm in a 20^3 volume.
+  fs::path write_sphere(const std::string& name, double radius = 3.0, const Vector3d& offset = Vector3d(0, 0, 0)) const {
+    const ImageGeometry g = make_geometry(20, 20, 20, Vector3d(0.5, 0.5, 0.5));
+    const Vector3d c = Vector3d(4.77, 4.61, 4.83) + offset;
+    Intensity in;
+    in.level_set = true;
+    const Volume v = make_phantom(g, [c, radius](const Vector3d& p) { return sphere_sdf(p, c, radius); }, in);
+    const fs::path p = dir_ / name;
+    write_volume(p, v);
+    return p;
+  }
+
+  void expect_clean_failure(const std::string& args, const std::string& file, const std::string& field,
+                            const std::set<std::string>& inputs) {
+    const CommandResult r = run(args);
+    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find(file), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(field), std::string::npos) << r.err;
+    EXPECT_TRUE(leftovers(inputs).empty()) << args << " left " << leftovers(inputs).size() << " file(s)";
+  }
+
+  fs::path dir_;
+};
+
+}  // namespace
+
+TEST_F(DevoxeliseCli, WritesMeshGridMaskAndReportThatReadBack) {
+  const fs::path in = write_sphere("sphere.mha");
+  const fs::path d = dir_;
+  const CommandResult r = run(in.string() + " --inside below --iso 0 --mesh " + (d / "s.vtp").string() + " --grid " +
+                    (d / "s.nrrd").string() + " --mask " + (d / "m.nrrd").string() + " --report " +
+                    (d / "r.json").string() + " --threads 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(leftovers({"sphere.mha"}).size(), 4u);  // no temporaries
+
+  const SurfaceMesh mesh = read_mesh(d / "s.vtp");
+  EXPECT_TRUE(measure_mesh(mesh).closed_manifold());
+  const DistanceGrid grid = read_distance_grid(d / "s.nrrd");
+  // Truth: 1.6 mm from the sphere's centre lies 1.4 mm inside the wall, 4 mm from it 1 mm
+  // outside (away from the centre, where the distance's cone tip defeats any interpolation).
+  const Vector3d c(4.77, 4.61, 4.83);
+  EXPECT_NEAR(grid.distance(c + Vector3d(0, 0, 1.6)), -1.4, 0.05);
+  EXPECT_NEAR(grid.distance(c + Vector3d(0, 0, 4.0)), 1.0, 0.05);
+  const Volume mask = read_volume(d / "m.nrrd");
+  EXPECT_EQ(mask.pixel_type(), PixelType::UInt8);
+
+  std::ifstream f(d / "r.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["mesh"]["boundary_edges"], 0);
+  EXPECT_EQ(j["mesh"]["components"], 1);
+  EXPECT_EQ(j["mesh"]["faces"].get<std::int64_t>(), static_cast<std::int64_t>(mesh.faces.size()));
+  // 4/3 pi 3^3 = 113.1 mm^3, the voxel count's estimate within 5 %.
+  EXPECT_NEAR(j["lumen_volume_mm3"].get<double>(), 113.1, 0.05 * 113.1);
+  EXPECT_TRUE(j["timings_s"].contains("isosurface"));
+  EXPECT_TRUE(j["timings_s"].contains("distance"));
+}
+
+TEST_F(DevoxeliseCli, BadInputFailsWithOneLineAndNoOutput) {
+  const fs::path sphere = write_sphere("sphere.mha");
+  const std::string outs = " --mesh " + (dir_ / "o.vtp").string() + " --grid " + (dir_ / "o.nrrd").string() +
+                           " --mask " + (dir_ / "o-mask.nrrd").string() + " --report " + (dir_ / "o.json").string();
+  std::set<std::string> inputs{"sphere.mha"};
+
+  // An iso value outside the data range.
+  expect_clean_failure(sphere.string() + " --inside below --iso 5000" + outs, "sphere.mha", "iso", inputs);
+  // An empty segmentation: nothing is below the data's minimum.
+  {
+    const ImageGeometry g = make_geometry(6, 6, 6, Vector3d(0.5, 0.5, 0.5));
+    Volume v = make_volume(g, PixelType::Float32);
+    for (size_t n = 0; n < v.as<float>().size(); ++n) v.as<float>()[n] = 1.0f + static_cast<float>(n % 7);
+    write_volume(dir_ / "flat.mha", v);
+    inputs.insert("flat.mha");
+    expect_clean_failure((dir_ / "flat.mha").string() + " --inside below --iso 1" + outs, "flat.mha", "iso", inputs);
+  }
+  // A duct touching no voxel: a level-set tube of radius 0.1 mm between the voxel centres.
+  {
+    const ImageGeometry g = make_geometry(10, 10, 10, Vector3d(0.5, 0.5, 0.5));
+    Intensity in;
+    in.level_set = true;
+    const Volume v = make_phantom(
+        g, [](const Vector3d& p) { return tube_sdf(p, Vector3d(2.25, 2.25, 0), Vector3d(0, 0, 1), 0.1); }, in);
+    write_volume(dir_ / "thin.mha", v);
+    inputs.insert("thin.mha");
+    expect_clean_failure((dir_ / "thin.mha").string() + " --inside below --iso 0" + outs, "thin.mha", "iso", inputs);
+  }
+  // A seed outside the volume, and one in the background.
+  expect_clean_failure(sphere.string() + " --inside below --iso 0 --seed 100,0,0" + outs, "sphere.mha", "seed", inputs);
+  expect_clean_failure(sphere.string() + " --inside below --iso 0 --seed 0.2,0.2,0.2" + outs, "sphere.mha", "seed",
+                       inputs);
+  // A volume with a NaN.
+  {
+    Volume v = read_volume(sphere);
+    v.as<float>()[123] = std::nanf("");
+    write_volume(dir_ / "nan.mha", v);
+    inputs.insert("nan.mha");
+    expect_clean_failure((dir_ / "nan.mha").string() + " --inside below --iso 0" + outs, "nan.mha", "voxels", inputs);
+  }
+  // A missing input, an unsupported output encoding, a band narrower than a voxel.
+  expect_clean_failure((dir_ / "missing.mha").string() + " --iso 0" + outs, "missing.mha", "", inputs);
+  expect_clean_failure(sphere.string() + " --iso 0 --mesh " + (dir_ / "o.xyz").string() + " --grid " +
+                           (dir_ / "o.nrrd").string(),
+                       "o.xyz", "--mesh", inputs);
+  expect_clean_failure(sphere.string() + " --inside below --iso 0 --band 0.1" + outs, "sphere.mha", "band", inputs);
+  // A write that fails after others succeeded (the mask's folder does not exist): the mesh and
+  // grid already written to temporaries are removed too.
+  expect_clean_failure(sphere.string() + " --inside below --iso 0 --mesh " + (dir_ / "o.vtp").string() + " --grid " +
+                           (dir_ / "o.nrrd").string() + " --mask " + (dir_ / "no" / "such" / "m.nrrd").string(),
+                       "m.nrrd", "", inputs);
+}
