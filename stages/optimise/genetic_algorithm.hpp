@@ -1,0 +1,86 @@
+// The genetic algorithm, as the paper lists its steps (Dumont, Kuhl, Bidaud, ISR 2002, 2.3.4):
+// initialisation once; evaluation of every candidate; a partially random selection that keeps
+// mostly good candidates and some weaker ones; crossover making a new population that replaces
+// the old; a non-deterministic mutation; the new population starts the next step. It stops after
+// a number of generations, or earlier when the population's mean quality stagnates.
+//
+// Choices, and why:
+//  - Selection: tournaments of `tournament_size` drawn with replacement. With 2 (the default)
+//    the better of two random candidates becomes a parent: the best is picked most often, yet
+//    any candidate but the worst can win against a weaker one, which is the paper's "partially
+//    unpredictable" selection with mild pressure suited to a population of 40.
+//  - Crossover: uniform on genes (genome.hpp), with probability `crossover_rate`; otherwise the
+//    child is a copy of its first parent (then only mutated).
+//  - Elitism: the `elite_count` best candidates pass unchanged into the next generation and are
+//    not evaluated again (objectives are deterministic). Default 1: the best design is never
+//    lost, so the best fitness never decreases, while 39 of 40 slots keep exploring.
+//  - Stagnation: with stagnation_generations = G > 0, the run stops after generation g >= G when
+//    mean(g) - mean(g - G) <= stagnation_epsilon * |mean(g - G)|.
+//  - Determinism: the offspring in slot s of generation g is bred from stream
+//    (seed, g, s, Breed) and evaluated with stream (seed, g, s, Evaluate); the initial genome of
+//    slot s comes from (seed, 0, s, Initialise). Nothing depends on the thread count or on the
+//    order in which threads finish, so a seed gives the same run for any `threads`.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "stages/optimise/genome.hpp"
+#include "stages/optimise/objective.hpp"
+
+namespace endoproto {
+
+struct GaSettings {
+  int population = 40;   // >= 2
+  int generations = 80;  // >= 1: steps after the initial population
+  std::uint64_t seed = 1;
+  int threads = 0;  // <= 0: one per hardware core
+  int tournament_size = 2;
+  double crossover_rate = 0.9;
+  MutationRates mutation;
+  int elite_count = 1;  // in [0, population)
+  int stagnation_generations = 0;  // 0: run all generations
+  double stagnation_epsilon = 1e-3;
+};
+
+struct Individual {
+  Genome genome;
+  Evaluation evaluation;
+};
+
+// One row of the history: the population after generation `generation` (0 = the initial one).
+struct GenerationRecord {
+  int generation = 0;
+  double best = 0.0, mean = 0.0, worst = 0.0;  // fitness over the population
+  double diversity = 0.0;                      // mean pairwise Objective::distance, in [0, 1]
+  long evaluations = 0;                        // objective calls so far
+  double wall_time_s = 0.0;                    // since the run started
+};
+
+struct GaResult {
+  std::vector<Individual> population;  // the last population, best first
+  Individual best;                     // best candidate met during the run
+  std::vector<GenerationRecord> history;
+  long evaluations = 0;
+  double wall_time_s = 0.0;
+  double cpu_time_s = 0.0;  // of the whole process during the run, all threads
+  bool stopped_on_stagnation = false;
+  int threads = 0;  // workers that evaluated
+};
+
+// Throws std::invalid_argument naming the setting ("population: must be at least 2 (got 0)").
+void validate_ga_settings(const GaSettings& settings);
+
+// Runs the algorithm. `initial` genomes (at most settings.population, each valid for the
+// objective's layout, else FormatError naming "initial[i]") fill the first slots of the initial
+// population; random genomes fill the rest. `on_generation` is called after each generation
+// (progress display).
+GaResult run_genetic_algorithm(Objective& objective, const GaSettings& settings,
+                               const std::vector<Genome>& initial = {},
+                               const std::function<void(const GenerationRecord&)>& on_generation = {});
+
+// Index in [0, population_size) of a tournament winner, for a population sorted best first.
+int tournament_select(int population_size, int tournament_size, RandomStream& rng);
+
+}  // namespace endoproto
