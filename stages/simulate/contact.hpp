@@ -25,7 +25,19 @@ struct ContactParams {
   double hunt_crossley_alpha_s_m = 0.2;
   double friction_coefficient = 0.1;   // mu
   double friction_regularisation_m_s = 1e-3;  // eps
+  // Narrow phase interpolant: CatmullRom (C1 force field, the default) or Trilinear (about
+  // three times cheaper per sample, force direction piecewise constant per cell).
   GridInterpolation interpolation = GridInterpolation::CatmullRom;
+  // Broad phase: a ring of points (same body, same local z, radius rho from the link axis) is
+  // skipped, one trilinear sample at its centre c instead of one per point, when
+  //   phi(c) < -(rho + broad_phase_margin_mm),
+  // which proves every point of the ring inside the lumen because a distance is 1-Lipschitz;
+  // a whole link is skipped the same way from its centre with rho = L/2 + r. The margin covers
+  // the difference between the two interpolants and the true distance, which vanishes where the
+  // field is linear at the voxel scale (a wall whose curvature radius is many voxels). Rings
+  // and links wholly behind the entry plane are skipped without sampling.
+  bool broad_phase = true;
+  double broad_phase_margin_mm = 0.5;
   // The duct entry (world, m) and the insertion direction (unit, world). Points behind the entry
   // plane, (p - entry_point) . entry_direction < 0, are still in the introducer outside the
   // patient and feel no contact. A zero direction disables the test.
@@ -51,11 +63,16 @@ struct ContactSummary {
   int max_penetration_body = -1;
   int active_points = 0;
   std::vector<double> body_normal_force_N;  // per body (N + 1), sum of point normal forces
+  // Per body (N + 1), sum of the point normal forces as vectors in the body frame, pointing out
+  // of the lumen (from the link into the wall): what a force sensor on the link reads.
+  std::vector<Vec3> body_normal_force_local_N;
+  long grid_samples = 0;  // samples taken by the last call (broad and narrow phase)
 };
 
 // Adds each point's contact force to data.f_ext (body frames) and fills `summary`. Needs
 // forward_kinematics for world poses and body velocities. Allocates nothing once
-// summary.body_normal_force_N has its size.
+// summary.body_normal_force_N has its size. Points of one ring must be consecutive (as
+// make_interaction_points lays them out) for the broad phase to group them.
 void accumulate_contact_forces(const ChainModel& model, ChainData& data, const DistanceGrid& grid,
                                const std::vector<InteractionPoint>& points,
                                const ContactParams& params, ContactSummary& summary);

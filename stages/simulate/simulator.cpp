@@ -47,6 +47,8 @@ Simulation::Simulation(const SimulationModel& model, const SimulationOptions& op
   integral_.setZero(nb_);
   contact_.body_normal_force_N.assign(static_cast<size_t>(nb_), 0.0);
   contact_scratch_.body_normal_force_N.assign(static_cast<size_t>(nb_), 0.0);
+  contact_.body_normal_force_local_N.assign(static_cast<size_t>(nb_), Vec3::Zero());
+  contact_scratch_.body_normal_force_local_N.assign(static_cast<size_t>(nb_), Vec3::Zero());
   if (options_.grid) points_ = make_interaction_points(model_.chain, model_.rings_per_link, model_.points_per_ring);
   for (double m : model_.chain.mass_kg) total_mass_ += m;
   if (options_.base == BaseDrive::Speed) v_to_ = options_.insertion_speed_m_s;
