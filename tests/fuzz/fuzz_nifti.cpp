@@ -1,0 +1,7 @@
+// libFuzzer harness: NIfTI-1/-2 (.nii, or .nii.gz when the input is gzip): read_nifti.
+// The contract checked on every input is in tests/fuzz/fuzz_targets.hpp.
+#include "tests/fuzz/fuzz_targets.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  return endoproto::fuzz::fuzz_one("nifti", data, size);
+}

@@ -1,0 +1,7 @@
+// libFuzzer harness: VTK XML PolyData as a surface mesh: read_mesh.
+// The contract checked on every input is in tests/fuzz/fuzz_targets.hpp.
+#include "tests/fuzz/fuzz_targets.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  return endoproto::fuzz::fuzz_one("vtp_mesh", data, size);
+}
