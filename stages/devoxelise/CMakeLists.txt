@@ -21,7 +21,7 @@ target_link_libraries(endoproto_devoxelise
   PRIVATE embree $<LINK_ONLY:CGAL::CGAL>)
 
 add_executable(endoproto-devoxelise main.cpp)
-target_link_libraries(endoproto-devoxelise PRIVATE endoproto_devoxelise CLI11::CLI11
+target_link_libraries(endoproto-devoxelise PRIVATE endoproto_devoxelise endoproto_cli CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 
 # Warm, kernel-by-kernel timings for scripts/bench-devoxelise.

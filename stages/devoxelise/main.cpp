@@ -22,6 +22,7 @@
 #include "formats/frame.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
+#include "stages/common/cli_main.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
 
 namespace fs = std::filesystem;
@@ -63,44 +64,6 @@ fs::path temporary_for(const fs::path& final_path) {
   const std::string stem = name.substr(0, name.size() - ext.size());
   return final_path.parent_path() / (stem + ".tmp." + std::to_string(::getpid()) + ext);
 }
-
-// Shows progress on a terminal for steps that last more than a second; silent otherwise.
-class ProgressPrinter {
- public:
-  ProgressPrinter() : tty_(::isatty(STDERR_FILENO) != 0) {}
-  void operator()(std::string_view step, double fraction) {
-    if (!tty_) return;
-    const auto now = Clock::now();
-    if (step != step_) {
-      finish();
-      step_ = std::string(step);
-      start_ = now;
-      shown_ = false;
-    }
-    const double elapsed = std::chrono::duration<double>(now - start_).count();
-    if (fraction >= 1.0) {
-      if (shown_) std::fprintf(stderr, "\rdevoxelise: %-12s done in %.1f s\n", step_.c_str(), elapsed);
-      shown_ = false;
-      step_.clear();
-      return;
-    }
-    if (elapsed < 1.0 || std::chrono::duration<double>(now - last_).count() < 0.2) return;
-    last_ = now;
-    shown_ = true;
-    std::fprintf(stderr, "\rdevoxelise: %-12s %3.0f%%", step_.c_str(), 100.0 * fraction);
-    std::fflush(stderr);
-  }
-  void finish() {
-    if (shown_) std::fprintf(stderr, "\n");
-    shown_ = false;
-  }
-
- private:
-  bool tty_;
-  std::string step_;
-  Clock::time_point start_, last_;
-  bool shown_ = false;
-};
 
 // Runs a writer on the temporary of `final_path`; an error names the final path, which is the
 // one the user gave.
@@ -237,10 +200,11 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
   app.add_option("--slice-spacing", slice_spacing_text, "SX,SY,SZ in mm for slice folders, which carry no geometry");
-  CLI11_PARSE(app, argc, argv);
-
+  cli::CommonFlags common;
+  cli::add_common_flags(app, common);
+  return cli::run(app, argc, argv, [&]() -> int {
   std::vector<std::pair<fs::path, fs::path>> pending;  // (temporary, final)
-  ProgressPrinter printer;
+  cli::StepProgress printer("devoxelise", common);
   try {
     require_extension(mesh_path, "--mesh", {".vtp", ".stl", ".ply", ".obj"});
     require_extension(grid_path, "--grid", {".nrrd", ".mha"});
@@ -347,15 +311,18 @@ int main(int argc, char** argv) {
       renamed.push_back(final_path);
     }
     pending.clear();
-    for (const auto& [kind, path] : outputs) std::cout << kind << ": " << path << "\n";
+    for (const auto& [kind, path] : outputs) {
+      std::cout << kind << ": " << path << "\n";
+      cli::log_event("output", {{"kind", kind}, {"path", path}});
+    }
     return 0;
-  } catch (const std::exception& e) {
+  } catch (...) {
     printer.finish();
     for (const auto& [tmp, final_path] : pending) {
       std::error_code ec;
       fs::remove(tmp, ec);
     }
-    std::cerr << "endoproto-devoxelise: " << e.what() << "\n";
-    return 1;
+    throw;
   }
+  });
 }

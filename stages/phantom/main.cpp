@@ -15,6 +15,7 @@
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
 #include "formats/volume_io/volume_io.hpp"
+#include "stages/common/cli_main.hpp"
 #include "stages/phantom/phantom.hpp"
 
 namespace fs = std::filesystem;
@@ -29,7 +30,7 @@ std::array<T, 3> parse_triple(const std::string& option, const std::string& text
   std::stringstream ss(text);
   for (std::string item; std::getline(ss, item, ',');) parts.push_back(item);
   if (parts.size() != 1 && parts.size() != 3)
-    throw std::invalid_argument(option + ": expected one value or three separated by commas (got '" + text + "')");
+    throw cli::UsageError(option + ": expected one value or three separated by commas (got '" + text + "')");
   std::array<T, 3> out{};
   for (int a = 0; a < 3; ++a) {
     const std::string& s = parts[parts.size() == 1 ? 0 : std::size_t(a)];
@@ -39,7 +40,7 @@ std::array<T, 3> parse_triple(const std::string& option, const std::string& text
     } catch (const std::exception&) {
       used = std::string::npos;
     }
-    if (used != s.size()) throw std::invalid_argument(option + ": '" + s + "' is not a number");
+    if (used != s.size()) throw cli::UsageError(option + ": '" + s + "' is not a number");
   }
   return out;
 }
@@ -55,7 +56,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Writes a synthetic MRI-like duct phantom (bright lumen, partial-volume edges, smooth bias,\n"
       "noise) and its exact truth centreline. The volume is in LPS mm with identity direction,\n"
-      "centred on the origin. Presets: samples/phantoms/*.ini via --config."};
+      "centred on the origin. Presets: samples/phantoms/*.ini via --config.",
+      "endoproto-phantom"};
   app.set_config("--config", "", "Read options from a preset file (INI/TOML: option = value)");
 
   PhantomParams p;
@@ -102,17 +104,11 @@ int main(int argc, char** argv) {
   app.add_option("--truth-step", p.truth_step_mm, "Truth sampling step along the curve (mm)")->capture_default_str();
   app.add_option("--threads", p.threads, "Worker threads, 0 = all hardware threads")->capture_default_str();
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);
-    std::cerr << "endoproto-phantom: " << e.what() << "\n";
-    return 1;
-  }
-
-  try {
+  cli::CommonFlags common;
+  cli::add_common_flags(app, common);
+  return cli::run(app, argc, argv, [&]() -> int {
     const auto s = parse_phantom_shape(shape);
-    if (!s) throw std::invalid_argument("--shape: unknown shape '" + shape + "' (expected s-tube, helix, taper, y-bifurcation)");
+    if (!s) throw cli::UsageError("--shape: unknown shape '" + shape + "' (expected s-tube, helix, taper, y-bifurcation)");
     p.shape = *s;
     p.size = parse_triple<std::int64_t>("--size", size_text,
                                         [](const std::string& t, std::size_t& used) { return std::stoll(t, &used); });
@@ -120,20 +116,20 @@ int main(int argc, char** argv) {
                                          [](const std::string& t, std::size_t& used) { return std::stod(t, &used); });
     p.spacing_mm = Eigen::Vector3d(sp[0], sp[1], sp[2]);
     const auto nm = parse_noise_model(noise_model);
-    if (!nm) throw std::invalid_argument("--noise-model: expected gaussian or rician (got '" + noise_model + "')");
+    if (!nm) throw cli::UsageError("--noise-model: expected gaussian or rician (got '" + noise_model + "')");
     p.noise_model = *nm;
     const std::string t = lower(type);
     const bool type_given = app.count("--type") > 0;
     if (t == "float32") p.pixel_type = PixelType::Float32;
     else if (t == "uint16") p.pixel_type = PixelType::UInt16;
-    else throw std::invalid_argument("--type: expected float32 or uint16 (got '" + type + "')");
+    else throw cli::UsageError("--type: expected float32 or uint16 (got '" + type + "')");
     if (slices) {
       if (type_given && p.pixel_type == PixelType::Float32)
-        throw std::invalid_argument("--slices: PNG slices hold integers; use --type uint16");
+        throw cli::UsageError("--slices: PNG slices hold integers; use --type uint16");
       p.pixel_type = PixelType::UInt16;
     }
     const auto f = parse_frame(frame);
-    if (!f) throw std::invalid_argument("--frame: expected lps or ras (got '" + frame + "')");
+    if (!f) throw cli::UsageError("--frame: expected lps or ras (got '" + frame + "')");
 
     // A base name given with one of the truth extensions names the same pair of files.
     fs::path base(truth);
@@ -158,9 +154,9 @@ int main(int argc, char** argv) {
     write_centreline(truth_vtp, ph.truth, copt);
     write_centreline(truth_csv, ph.truth, copt);
     std::cout << out_path.string() << "\n" << truth_vtp.string() << "\n" << truth_csv.string() << "\n";
-  } catch (const std::exception& e) {
-    std::cerr << "endoproto-phantom: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+    cli::log_event("output", {{"kind", "volume"}, {"path", out_path.string()}});
+    cli::log_event("output", {{"kind", "truth"}, {"path", truth_vtp.string()}});
+    cli::log_event("output", {{"kind", "truth"}, {"path", truth_csv.string()}});
+    return 0;
+  });
 }

@@ -1,5 +1,5 @@
 // endoproto-phantom, run as a user runs it: its files read back equal the in-memory phantom, its
-// presets run, its help shows defaults and units, and its errors are one line with exit code 1.
+// presets run, its help shows defaults and units, and its errors are one line with exit code 2 (usage) or 1 (failure).
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -9,6 +9,9 @@
 #include <string>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
@@ -199,20 +202,49 @@ TEST(PhantomCli, HelpShowsEveryOptionWithDefaultAndUnit) {
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
 }
 
-TEST(PhantomCli, ErrorsAreOneLineNamingTheOptionWithExitCodeOne) {
+TEST(PhantomCli, ErrorsAreOneLineNamingTheOptionWithTheContractsExitCode) {
+  // The shared contract: an illegal flag value is a usage error (2); parameters that parse but
+  // that the phantom cannot honour are a failure (1).
   const fs::path d = work_dir();
   const std::string outs = " --out '" + (d / "e.mha").string() + "' --truth '" + (d / "e").string() + "'";
-  struct Case { std::string args, needle; };
-  for (const Case& c : {Case{"--shape banana" + outs, "--shape"}, Case{"--shape helix --size 10,20" + outs, "--size"},
-                        Case{"--shape helix --radius -2" + outs, "radius"}, Case{"--shape helix", "--out"},
-                        Case{"--shape taper --type int8" + outs, "--type"},
-                        Case{"--shape taper --slices --type float32" + outs, "--slices"},
-                        Case{"--shape taper --frame xyz" + outs, "--frame"},
-                        Case{"--shape helix --spacing 0.5,abc,1" + outs, "--spacing"}}) {
+  struct Case { std::string args, needle; int code; };
+  for (const Case& c : {Case{"--shape banana" + outs, "--shape", 2}, Case{"--shape helix --size 10,20" + outs, "--size", 2},
+                        Case{"--shape helix --radius -2" + outs, "radius", 1}, Case{"--shape helix", "--out", 2},
+                        Case{"--shape taper --type int8" + outs, "--type", 2},
+                        Case{"--shape taper --slices --type float32" + outs, "--slices", 2},
+                        Case{"--shape taper --frame xyz" + outs, "--frame", 2},
+                        Case{"--shape helix --spacing 0.5,abc,1" + outs, "--spacing", 2}}) {
     const CliRun r = run(c.args);
-    EXPECT_EQ(r.exit_code, 1) << c.args;
+    EXPECT_EQ(r.exit_code, c.code) << c.args;
     EXPECT_EQ(line_count(r.err), 1) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.args << "\n" << r.err;
   }
   EXPECT_FALSE(fs::exists(d / "e.mha"));
+}
+
+TEST(PhantomCli, LogJsonRecordsStartOutputsAndEnd) {
+  // Truth: the shared contract in stages/common/cli_main.hpp - one JSON object per line, a start
+  // event with the argv, an output event per file written, an end event with the exit code.
+  const fs::path d = work_dir();
+  const fs::path log = d / "events.jsonl";
+  const CliRun ok = run("--shape taper --size 32 --out '" + (d / "t.mha").string() + "' --truth '" +
+                        (d / "t").string() + "' --log-json '" + log.string() + "'");
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  const CliRun bad = run("--shape helix --size 16 --out '" + (d / "h.mha").string() + "' --truth '" +
+                         (d / "h").string() + "' --log-json '" + log.string() + "'");
+  ASSERT_EQ(bad.exit_code, 1);
+  std::ifstream in(log);
+  std::vector<nlohmann::json> events;
+  for (std::string line; std::getline(in, line);) events.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(events.size(), 7u);  // start, 3 outputs, end; start, end
+  EXPECT_EQ(events[0]["event"], "start");
+  EXPECT_EQ(events[0]["program"], "endoproto-phantom");
+  EXPECT_EQ(events[0]["argv"].back(), log.string());
+  for (int i = 1; i <= 3; ++i) EXPECT_EQ(events[std::size_t(i)]["event"], "output");
+  EXPECT_EQ(events[1]["path"], (d / "t.mha").string());
+  EXPECT_EQ(events[4]["event"], "end");
+  EXPECT_EQ(events[4]["exit_code"], 0);
+  EXPECT_EQ(events[5]["event"], "start");
+  EXPECT_EQ(events[6]["exit_code"], 1);
+  EXPECT_NE(events[6]["error"].get<std::string>().find("radius"), std::string::npos);
 }
