@@ -8,12 +8,17 @@ add_library(endoproto_simulate STATIC
   simulator.cpp
   step_response.cpp
   duct_run.cpp
-  follow.cpp)
+  follow.cpp
+  trajectory_geometry.cpp
+  agents.cpp
+  self_collision.cpp)
 target_include_directories(endoproto_simulate PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(endoproto_simulate PUBLIC endoproto_formats Eigen3::Eigen)
+target_link_libraries(endoproto_simulate PUBLIC endoproto_formats Eigen3::Eigen PRIVATE fcl)
 
-add_executable(endoproto-simulate main.cpp)
-target_link_libraries(endoproto-simulate PRIVATE endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json)
+# The PNG snapshots (--frames) are the program's, so the library stays free of OpenCV.
+add_executable(endoproto-simulate main.cpp snapshots.cpp)
+target_link_libraries(endoproto-simulate PRIVATE endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json
+                      opencv_core opencv_imgproc opencv_imgcodecs)
 
 # The CLI test runs the executable: build it first. Deferred to the end of the configuration,
 # when the test targets exist.
@@ -21,5 +26,24 @@ function(endoproto_simulate_cli_test_dependency)
   if(TARGET test_simulate_cli)
     add_dependencies(test_simulate_cli endoproto-simulate)
   endif()
+  # The control figures make their ducts with the earlier stages' programs (skipped when a stage
+  # is not configured).
+  if(TARGET test_control)
+    foreach(program endoproto-phantom endoproto-devoxelise endoproto-centreline)
+      if(TARGET ${program})
+        add_dependencies(test_control ${program})
+      endif()
+    endforeach()
+  endif()
 endfunction()
 cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL endoproto_simulate_cli_test_dependency)
+
+# For scripts/bench-simulate: our step rate, and the MuJoCo peer when libmujoco-dev is installed.
+add_executable(endoproto-bench-simulate bench/bench_simulate.cpp)
+target_link_libraries(endoproto-bench-simulate PRIVATE endoproto_simulate CLI11::CLI11 nlohmann_json::nlohmann_json)
+find_package(mujoco QUIET)
+if(mujoco_FOUND)
+  add_executable(endoproto-bench-simulate-mujoco bench/bench_simulate_mujoco.cpp)
+  target_link_libraries(endoproto-bench-simulate-mujoco PRIVATE endoproto_simulate mujoco::mujoco CLI11::CLI11
+                        nlohmann_json::nlohmann_json)
+endif()

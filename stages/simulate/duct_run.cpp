@@ -6,21 +6,26 @@
 #include <numbers>
 
 #include "formats/error.hpp"
+#include "stages/simulate/agents.hpp"
 
 namespace endoproto::sim {
 
-DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double chain_length_mm,
+DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushed_length_mm,
                      std::string_view where) {
   const int src = c.source_node();
   if (src < 0) fail(where, "nodes", "the centreline has no source node");
   DuctEntry e;
   bool found = false;
+  // A centreline ends on the duct's openings, where the lumen meets the grid's border or a cap:
+  // its end points lie on the wall within the interpolation's error, a fraction of a voxel.
+  const auto& h = grid.geometry.spacing_mm;
+  const double tolerance_mm = 0.25 * std::min({h[0], h[1], h[2]});
   for (std::size_t b = 0; b < c.branches.size(); ++b) {
     const CentrelineBranch& br = c.branches[b];
     for (std::size_t i = 0; i < br.points.size(); ++i) {
       const CentrelinePoint& p = br.points[i];
       const double phi = grid.distance(p.position_mm);
-      if (!(phi < 0.0))
+      if (!(phi < tolerance_mm))
         fail(where, "branches[" + std::to_string(b) + "].points[" + std::to_string(i) + "]",
              "lies outside the grid's lumen (signed distance " + std::to_string(phi) + " mm)");
       e.longest_path_mm = std::max(e.longest_path_mm, p.arc_mm);
@@ -34,10 +39,11 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double chain
   if (!found || !(e.tangent.norm() > 0.5))
     fail(where, "branches", "no branch leaves the source with a defined tangent");
   e.tangent.normalize();
-  if (chain_length_mm > e.longest_path_mm)
-    fail(where, "links", "the chain (" + std::to_string(chain_length_mm) +
-                             " mm) is longer than the longest path of the duct from its source (" +
-                             std::to_string(e.longest_path_mm) + " mm): more links than the duct can hold");
+  if (pushed_length_mm > e.longest_path_mm)
+    fail(where, "links", "the run pushes " + std::to_string(pushed_length_mm) +
+                             " mm of chain past the entry, longer than the longest path of the duct from its source (" +
+                             std::to_string(e.longest_path_mm) +
+                             " mm): more links than the duct can hold (or a shorter --depth or --duration)");
   return e;
 }
 
@@ -76,6 +82,9 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
   sim.set_passive();
   const int N = model.chain.n_links;
   const bool follow = o.controller == ControllerType::Follow;
+  const bool agents = o.controller == ControllerType::Agents;
+  AgentsController agents_controller(sim.model());
+  std::vector<char> engaged(static_cast<size_t>(N + 1), 0);
   DuctPath path;
   Eigen::VectorXd orders = Eigen::VectorXd::Zero(N + 1);
   if (follow) path = farthest_path(centreline);
@@ -105,11 +114,18 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
       follow_orders(sim.model(), path, sim.q()[0], orders);
       sim.set_joint_orders(orders);
     }
+    if (agents && (k - 1) % control_every == 0) {
+      // The sensors read the contact of the last step (none before the first one).
+      agents_controller.update(sim.contact().body_normal_force_local_N, sim.q(),
+                               static_cast<double>(control_every) * dt, orders, engaged);
+      sim.set_joint_orders(orders, engaged);
+    }
     sim.step();
     const ContactSummary& c = sim.contact();
     r.max_contact_force_N = std::max(r.max_contact_force_N, c.total_normal_force_N);
     r.contact_impulse_Ns += c.total_normal_force_N * dt;
     r.max_penetration_mm = std::max(r.max_penetration_mm, c.max_penetration_m * 1e3);
+    r.max_self_overlap_mm = std::max(r.max_self_overlap_mm, sim.self_contact().max_overlap_m * 1e3);
     if (k == 1 || k % every == 0) sample();
     if (o.depth_mm && sim.q()[0] * 1e3 >= *o.depth_mm) {
       r.reached_target = true;

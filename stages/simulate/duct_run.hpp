@@ -24,9 +24,12 @@ struct DuctEntry {
 };
 
 // The source point and tangent; checks before any simulation that every centreline point lies
-// in the grid's lumen (phi < 0) and that the chain fits the longest path from the source.
+// in the grid's lumen (phi < a quarter of the smallest voxel spacing: the ends at the duct's
+// openings lie on its wall) and that the length of chain the run pushes past the entry (the
+// whole chain, or less with a depth or a short run: the rest stays in the introducer) fits the
+// longest path from the source.
 // Throws FormatError(where, field, ...) naming the offending point or quantity.
-DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double chain_length_mm,
+DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushed_length_mm,
                      std::string_view where);
 
 // Places the chain's base behind the entry so that the straight chain ends at the source.
@@ -37,8 +40,9 @@ struct DuctRunOptions {
   double duration_s = 10.0;
   std::optional<double> depth_mm;  // stop once the insertion reaches it
   double sample_period_s = 0.01;
-  // Passive (no power) or Follow (orders from follow_orders on the farthest path, refreshed every
-  // control_period_s, through the joint servos). Agents is not implemented.
+  // Passive (no power), Follow (orders from follow_orders on the farthest path) or Agents (orders
+  // from AgentsController on the links' sensed contact forces, no knowledge of the duct); orders
+  // are refreshed every control_period_s and go through the joint servos.
   ControllerType controller = ControllerType::Passive;
   double control_period_s = 0.005;
 };
@@ -55,6 +59,7 @@ struct DuctRunResult {
   double mean_contact_force_N = 0.0;  // time average of the total normal force
   double contact_impulse_Ns = 0.0;    // time integral of the total normal force
   double max_penetration_mm = 0.0;
+  double max_self_overlap_mm = 0.0;  // deepest link-versus-link overlap
   double max_centreline_deviation_mm = 0.0;  // joints inside the duct, at the samples
   double sma_energy_J = 0.0;
   ChainTrajectory trajectory;

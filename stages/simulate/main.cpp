@@ -1,7 +1,7 @@
 // endoproto-simulate: pushes an articulated SMA endoscope design into a duct (distance grid and
-// centreline) or runs the paper's Figure 4 step-order experiment; writes the trajectory (CSV)
-// and a JSON report. Follows stages/common/cli_main.hpp: usage errors exit 2, failures one line on
-// stderr and exit 1, with no output file left behind.
+// centreline) or runs the paper's Figure 4 step-order experiment; writes the trajectory (CSV or
+// .vtp), a JSON report and optional PNG snapshots. Follows stages/common/cli_main.hpp: usage
+// errors exit 2, failures one line on stderr and exit 1, with no output file left behind.
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -16,9 +16,12 @@
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/trajectory_io.hpp"
+#include "formats/trajectory_vtp.hpp"
 #include "stages/common/cli_main.hpp"
 #include "stages/simulate/duct_run.hpp"
+#include "stages/simulate/snapshots.hpp"
 #include "stages/simulate/step_response.hpp"
+#include "stages/simulate/trajectory_geometry.hpp"
 
 using namespace endoproto;
 using namespace endoproto::sim;
@@ -43,16 +46,26 @@ const char* controller_name(ControllerType t) {
   return "passive";
 }
 
-// Writes the trajectory, then the report; a failed report removes the trajectory again.
+// Writes the trajectory (.csv, or the .vtp time series with the links' world geometry), the
+// report, then the snapshots (when asked); a failure removes what was written before it.
 void write_outputs(const std::filesystem::path& out, const std::optional<std::filesystem::path>& report,
-                   const ChainTrajectory& t, const json& j) {
-  write_trajectory_csv(out, t);
-  if (!report) return;
+                   const ChainTrajectory& t, const json& j, const SimulationModel& model,
+                   const Centreline* duct, const std::string& frames) {
+  std::vector<Eigen::Vector3d> points;
+  if (!frames.empty() || file_extension(out) == ".vtp") points = trajectory_joint_points_mm(model, t);
+  if (file_extension(out) == ".vtp") write_trajectory_vtp(out, t, points);
+  else write_trajectory_csv(out, t);
   try {
-    write_file_atomic(*report, j.dump(2) + "\n");
+    if (report) write_file_atomic(*report, j.dump(2) + "\n");
+    if (!frames.empty()) {
+      SnapshotOptions so;
+      so.link_radius_mm = model.chain.link_radius_m * 1e3;
+      write_snapshots(frames, t, points, duct, so);
+    }
   } catch (...) {
     std::error_code ec;
     std::filesystem::remove(out, ec);
+    if (report) std::filesystem::remove(*report, ec);
     throw;
   }
 }
@@ -63,8 +76,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Simulate an articulated SMA endoscope (ChainDesign JSON) pushed into a duct (signed "
       "distance grid, LPS mm, and its centreline), or the paper's Figure 4 step-order experiment "
-      "(--step-order: base held, no duct, no gravity). Writes the trajectory as CSV and a JSON "
-      "report.",
+      "(--step-order: base held, no duct, no gravity). Writes the trajectory (CSV or VTK .vtp), a JSON "
+      "report and, with --frames, PNG snapshots.",
       "endoproto-simulate"};
   std::string grid_path, centreline_path, design_path, controller = "passive", out_path, report_path;
   std::string integrator = "rk4", centreline_frame = "lps", target, frames;
@@ -91,18 +104,17 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"rk2", "rk4", "semi-implicit"}))->capture_default_str();
   app.add_option("--seed", seed, "Random seed (the simulation is deterministic; kept for scripts)");
   app.add_option("--sample-period", sample_period, "Trajectory sampling period, s (default 0.01, 0.001 with --step-order)");
-  app.add_option("--out", out_path, "Trajectory output (.csv)")->required();
+  app.add_option("--out", out_path, "Trajectory output: .csv, or .vtp (every sample in one polydata, with the links' geometry)")->required();
   app.add_option("--report", report_path, "Report output (.json)");
-  app.add_option("--frames", frames, "Folder for PNG snapshots");
+  app.add_option("--frames", frames, "Folder for PNG snapshots (at most 100, evenly over the run)");
   auto* step_opt = app.add_option("--step-order", step_order, "Figure 4 experiment: order every joint DEG at t = 0");
   step_opt->excludes("--grid")->excludes("--centreline");
   endoproto::cli::CommonFlags common;
   endoproto::cli::add_common_flags(app, common);
 
   return endoproto::cli::run(app, argc, argv, [&]() -> int {
-    if (file_extension(out_path) != ".csv")
-      fail(out_path, "--out", "only .csv trajectories are written (the .vtp time series is not implemented)");
-    if (!frames.empty()) fail(frames, "--frames", "PNG snapshots are not implemented");
+    if (file_extension(out_path) != ".csv" && file_extension(out_path) != ".vtp")
+      fail(out_path, "--out", "the trajectory is written as .csv or .vtp");
     if (!target.empty()) fail(target, "--target", "target points are not implemented; use --depth");
     if (!(dt >= 0.0) || !std::isfinite(dt)) fail("--dt", "value", "must be a finite positive step");
     const std::optional<std::filesystem::path> report =
@@ -149,19 +161,24 @@ int main(int argc, char** argv) {
       j["steady_error_deg"] = vector_or_null(r.steady_error_deg);
       j["overshoot_deg"] = vector_or_null(r.overshoot_deg);
       j["rms_deviation_deg"] = vector_or_null(r.rms_deviation_deg);
-      write_outputs(out_path, report, r.trajectory, j);
+      write_outputs(out_path, report, r.trajectory, j, model, nullptr, frames);
       return 0;
     }
 
     if (grid_path.empty() || centreline_path.empty())
       fail("endoproto-simulate", "--grid/--centreline", "both are required unless --step-order is given");
-    if (controller == "agents")
-      fail(design_path, "--controller", "the agents controller is not implemented yet; use passive or follow");
     const DistanceGrid grid = read_distance_grid(grid_path);
     CentrelineReadOptions co;
     co.file_frame = *parse_frame(centreline_frame);
     const Centreline cl = read_centreline(centreline_path, co);
-    const DuctEntry entry = duct_entry(cl, grid, chain_length_mm(design), centreline_path);
+    const double speed_mm_s = insertion_speed ? *insertion_speed : design.base.insertion_speed_mm_per_s;
+    if (!std::isfinite(speed_mm_s)) fail("--insertion-speed", "value", "must be finite");
+    const double duration_s = duration > 0 ? duration : 10.0;
+    // The chain starts in the introducer, head at the entry: only the part pushed past the
+    // entry during the run must fit the duct.
+    double pushed_mm = std::min(chain_length_mm(design), std::abs(speed_mm_s) * duration_s);
+    if (depth) pushed_mm = std::min(pushed_mm, std::max(0.0, *depth));
+    const DuctEntry entry = duct_entry(cl, grid, pushed_mm, centreline_path);
     place_at_entry(model, entry);
 
     DuctRunOptions o;
@@ -169,12 +186,12 @@ int main(int argc, char** argv) {
     o.sim.integrator = integ;
     o.sim.dt_s = dt > 0 ? dt : stable_time_step(model, true, integ);
     o.sim.base = BaseDrive::Speed;
-    o.controller = controller == "follow" ? ControllerType::Follow : ControllerType::Passive;
-    const double speed_mm_s = insertion_speed ? *insertion_speed : design.base.insertion_speed_mm_per_s;
-    if (!std::isfinite(speed_mm_s)) fail("--insertion-speed", "value", "must be finite");
+    o.controller = controller == "follow"   ? ControllerType::Follow
+                   : controller == "agents" ? ControllerType::Agents
+                                            : ControllerType::Passive;
     o.sim.insertion_speed_m_s = speed_mm_s * 1e-3;
     o.sim.max_insertion_force_N = design.base.max_insertion_force_N;
-    o.duration_s = duration > 0 ? duration : 10.0;
+    o.duration_s = duration_s;
     o.depth_mm = depth;
     if (sample_period > 0) o.sample_period_s = sample_period;
     const DuctRunResult r = run_in_duct(model, cl, entry, o);
@@ -197,7 +214,7 @@ int main(int argc, char** argv) {
     j["max_penetration_mm"] = r.max_penetration_mm;
     j["max_centreline_deviation_mm"] = r.max_centreline_deviation_mm;
     j["sma_energy_J"] = r.sma_energy_J;
-    write_outputs(out_path, report, r.trajectory, j);
+    write_outputs(out_path, report, r.trajectory, j, model, &cl, frames);
     return 0;
   });
 }

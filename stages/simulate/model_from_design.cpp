@@ -83,6 +83,9 @@ SimulationModel model_from_design(const ChainDesign& design, std::string_view wh
   m.contact.hunt_crossley_alpha_s_m = c.hunt_crossley_alpha_s_per_mm / kMm;
   m.contact.friction_coefficient = c.friction_coefficient;
   m.contact.friction_regularisation_m_s = c.friction_regularisation_mm_per_s * kMm;
+  // Link against link: the wall's linear law at the same per-point stiffness and damping.
+  m.self_collision.stiffness_N_m = c.stiffness_N_per_mm / kMm;
+  m.self_collision.damping_Ns_m = c.damping_Ns_per_mm / kMm;
   m.rings_per_link = c.rings_per_link;
   m.points_per_ring = c.points_per_ring;
 

@@ -44,10 +44,32 @@ struct ServoParams {
   double overheat_margin_C = 5.0;
 };
 
+// Multi-agent controller (stages/simulate/agents.hpp). threshold, gain and links per agent come
+// from the design; the two time constants are the model's own.
 struct AgentParams {
   double threshold_N = 0.0;
   double gain_rad_per_N = 0.0;
   int links_per_agent = 4;
+  // Time over which a steady interaction of 1 N adds gain_rad_per_N to an agent's order, s.
+  // Default 0.5: the SMA joints' response time (about 0.4 s), so the orders do not outrun the
+  // actuators that carry them out and the loop through the wall stays stable.
+  double integration_time_s = 0.5;
+  // Relaxation time constant of a free agent's orders, s. Default 1: the time an insertion at
+  // the default 5 mm/s takes to move a link by about its own length, so a bend is given back
+  // once the links have moved past it.
+  double relax_time_s = 1.0;
+};
+
+// Link-versus-link collision (stages/simulate/self_collision.hpp): each link is a capsule of
+// the link radius around its axis; two links that are not neighbours (|i - j| >= 2) and whose
+// capsules overlap by delta feel f = max(0, k delta + c delta_dot) along the line of their
+// closest axis points, equal and opposite. Default on: in a duct the wall keeps the links apart
+// and the check is a bounding-sphere test per pair; in a wide cavity or a folded chain it is what
+// keeps the chain from passing through itself.
+struct SelfCollisionParams {
+  bool enabled = true;
+  double stiffness_N_m = 500.0;  // default: the wall's per-point stiffness (ContactParams)
+  double damping_Ns_m = 0.5;
 };
 
 struct SimulationModel {
@@ -59,6 +81,7 @@ struct SimulationModel {
   int points_per_ring = 8;
   ServoParams servo;
   AgentParams agents;
+  SelfCollisionParams self_collision;
   ControllerType controller = ControllerType::Passive;
   double insertion_speed_m_s = 0.0;
   double max_insertion_force_N = 0.0;

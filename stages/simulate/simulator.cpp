@@ -45,17 +45,27 @@ Simulation::Simulation(const SimulationModel& model, const SimulationOptions& op
   for (int j = 1; j <= n_; ++j) armature_[j] = options_.dt_s * model_.joints[j].damping_Nms_rad;
   orders_.setZero(nb_);
   integral_.setZero(nb_);
+  engaged_.assign(static_cast<size_t>(nb_), 1);
   contact_.body_normal_force_N.assign(static_cast<size_t>(nb_), 0.0);
   contact_scratch_.body_normal_force_N.assign(static_cast<size_t>(nb_), 0.0);
   contact_.body_normal_force_local_N.assign(static_cast<size_t>(nb_), Vec3::Zero());
   contact_scratch_.body_normal_force_local_N.assign(static_cast<size_t>(nb_), Vec3::Zero());
   if (options_.grid) points_ = make_interaction_points(model_.chain, model_.rings_per_link, model_.points_per_ring);
+  if (model_.self_collision.enabled && n_ >= 3)
+    self_collision_ = std::make_unique<SelfCollision>(model_.chain, model_.self_collision);
   for (double m : model_.chain.mass_kg) total_mass_ += m;
   if (options_.base == BaseDrive::Speed) v_to_ = options_.insertion_speed_m_s;
 }
 
 void Simulation::set_joint_orders(const Eigen::VectorXd& orders_rad) {
   orders_ = orders_rad;
+  std::fill(engaged_.begin(), engaged_.end(), 1);
+  servo_on_ = true;
+}
+
+void Simulation::set_joint_orders(const Eigen::VectorXd& orders_rad, const std::vector<char>& engaged) {
+  orders_ = orders_rad;
+  std::copy(engaged.begin(), engaged.begin() + static_cast<std::ptrdiff_t>(engaged_.size()), engaged_.begin());
   servo_on_ = true;
 }
 
@@ -122,12 +132,13 @@ void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd&
   }
 
   for (auto& f : data_.f_ext) f.setZero();
-  if (options_.grid) {
-    forward_kinematics(model_.chain, data_, q_, qd_);
-    // Intermediate stages need the forces only; the summary describes the step's start.
+  if (options_.grid || self_collision_) forward_kinematics(model_.chain, data_, q_, qd_);
+  // Intermediate stages need the forces only; the summaries describe the step's start.
+  if (options_.grid)
     accumulate_contact_forces(model_.chain, data_, *options_.grid, points_, model_.contact,
                               stage_ == 0 ? contact_ : contact_scratch_);
-  }
+  if (self_collision_)
+    self_collision_->accumulate(model_.chain, data_, stage_ == 0 ? self_contact_ : self_contact_scratch_);
 
   double accel = 0.0;
   bool prescribed = true;
@@ -147,6 +158,11 @@ void Simulation::update_servo() {
   if (!servo_on_) return;
   const double dt = options_.dt_s;
   for (int j = 1; j <= n_; ++j) {
+    if (!engaged_[static_cast<size_t>(j)]) {
+      power1_[j] = power2_[j] = 0.0;
+      integral_[j] = 0.0;
+      continue;
+    }
     const double pmax = model_.sma[j].spring.max_power_W;
     const double e = orders_[j] - y_[j];
     const double u = model_.servo.kp_W_rad * e + model_.servo.ki_W_rad_s * integral_[j];
@@ -212,6 +228,14 @@ void Simulation::step() {
     std::snprintf(buf, sizeof buf, "penetration %.3f mm deeper than the link radius %.3f mm",
                   contact_.max_penetration_m * 1e3, model_.chain.link_radius_m * 1e3);
     throw SimulationError(time_, contact_.max_penetration_body, buf);
+  }
+
+  if (self_contact_.max_overlap_m > model_.chain.link_radius_m) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "links %d and %d overlap by %.3f mm, more than the link radius %.3f mm",
+                  self_contact_.max_overlap_link_i, self_contact_.max_overlap_link_j,
+                  self_contact_.max_overlap_m * 1e3, model_.chain.link_radius_m * 1e3);
+    throw SimulationError(time_, self_contact_.max_overlap_link_j, buf);
   }
 
   time_ += dt;

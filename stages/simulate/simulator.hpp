@@ -35,8 +35,10 @@
 // damping is taken implicitly, (M + h C) qdd = tau(q, qd) - bias through ABA with an armature
 // h C, then qd += h qdd, q += h qd (symplectic Euler), temperatures by explicit Euler. Springs
 // (sheath, stops, SMA, contact) stay explicit, stable for omega h < 2.
+// Link-versus-link collision (self_collision.hpp) adds its pair forces when the model enables it.
 // Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
-// max_speed_m_s, a contact point deeper than the link radius) throws SimulationError.
+// max_speed_m_s, a contact point deeper than the link radius, two links overlapping by more than
+// the link radius) throws SimulationError, whose message names the time, the link and the cause.
 // Frames: world = project frame in metres (LPS mm / 1000); the grid is sampled in LPS mm.
 #pragma once
 
@@ -50,6 +52,7 @@
 #include "stages/simulate/contact.hpp"
 #include "stages/simulate/integrators.hpp"
 #include "stages/simulate/model_from_design.hpp"
+#include "stages/simulate/self_collision.hpp"
 
 namespace endoproto::sim {
 
@@ -88,6 +91,9 @@ class Simulation {
 
   // Joint orders (rad), N + 1 entries with [0] unused; turns the servo on. Copies, no allocation.
   void set_joint_orders(const Eigen::VectorXd& orders_rad);
+  // The same, with the joints to drive: a joint whose `engaged` entry is 0 gets no power and its
+  // servo integral restarts from zero (left to its springs, as under set_passive). N + 1 entries.
+  void set_joint_orders(const Eigen::VectorXd& orders_rad, const std::vector<char>& engaged);
   void set_passive();  // no heating power at all
   // Replaces q and qd (sizes N + 1), e.g. for an initial pose.
   void set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd);
@@ -108,6 +114,7 @@ class Simulation {
   bool servo_on() const { return servo_on_; }
   // Contact, drive force and kinetic energy at the start of the last step.
   const ContactSummary& contact() const { return contact_; }
+  const SelfCollisionSummary& self_contact() const { return self_contact_; }
   double drive_force_N() const { return drive_force_; }
   double kinetic_energy_J() const { return kinetic_energy_; }
   double sma_energy_J() const { return sma_energy_; }  // integral of all heating powers
@@ -136,7 +143,10 @@ class Simulation {
   Eigen::VectorXd power1_, power2_;             // N + 1, held over the step
   Eigen::VectorXd orders_, integral_;           // N + 1
   bool servo_on_ = false;
+  std::vector<char> engaged_;  // N + 1
   ContactSummary contact_, contact_scratch_;
+  std::unique_ptr<SelfCollision> self_collision_;  // null when the model disables it
+  SelfCollisionSummary self_contact_, self_contact_scratch_;
   double time_ = 0.0;
   long steps_ = 0;
   int stage_ = 0;

@@ -14,6 +14,7 @@
 #include "formats/chain_design.hpp"
 #include "formats/distance_grid_io.hpp"
 #include "formats/trajectory_io.hpp"
+#include "formats/vtk/polydata.hpp"
 
 using namespace endoproto;
 namespace fs = std::filesystem;
@@ -161,10 +162,18 @@ TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
                              "links": {"lengths_mm": [10, 0, 10]}})";
   }
   expect_refused("--design " + bad.string() + " --step-order 10", "links.lengths_mm");
-  // Nine links of 10 mm do not fit the 80 mm centreline.
+  // Nine links of 10 mm pushed in whole do not fit the 80 mm centreline.
   const fs::path long_design = write_design("long.json", std::vector<double>(9, 10.0));
   expect_refused("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
-                     long_design.string(), "more links than the duct can hold");
+                     long_design.string() + " --duration 1000", "more links than the duct can hold");
+  // The same chain pushed only 40 mm in (the rest stays in the introducer) fits.
+  {
+    const fs::path out = work_dir() / "long-shallow.csv";
+    const CliRun r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+                         long_design.string() + " --depth 40 --duration 0.02 --out " + out.string());
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(fs::exists(out));
+  }
   // A centreline 5 mm off axis lies outside the 4 mm lumen.
   const fs::path off_cl = work_dir() / "off-cl.json";
   write_tube(grid, off_cl, 5.0);
@@ -176,4 +185,46 @@ TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
   const CliRun usage = run("--design " + ok_design.string() + " --step-order 5 --no-such-flag --out " + out.string());
   EXPECT_EQ(usage.code, 2) << usage.err;
   EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(SimulateCli, VtpTrajectoryAndSnapshotsOfAStraightPush) {
+  // Truth: the straight chain on the axis of the tube (x = y = 0), its head starting at the
+  // centreline's source z = 0, so at insertion s joint b (1..3) is at z = s - 30 + 10 (b - 1)
+  // and the tip at z = s; the .vtp holds it for every sample, beside the CSV's values.
+  const fs::path design = write_design("vtp.json", {10, 10, 10});
+  const fs::path grid = work_dir() / "vtp-tube.mha", cl = work_dir() / "vtp-tube-cl.json";
+  write_tube(grid, cl, 0.0);
+  const fs::path out = work_dir() / "push.vtp", frames = work_dir() / "push-frames";
+  fs::remove_all(frames);
+  const CliRun r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+                       design.string() + " --insertion-speed 10 --duration 0.5 --out " + out.string() +
+                       " --frames " + frames.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const vtk::PolyData d = vtk::read_vtp(out);
+  const auto& ins = d.cell_data.at("insertion_mm").values;
+  const std::size_t samples = d.points.size() / 4;
+  ASSERT_EQ(d.points.size(), samples * 4);
+  ASSERT_EQ(d.lines.size(), samples * 3);
+  ASSERT_GT(samples, 40u);  // every 10 ms over 0.5 s
+  double worst = 0.0;
+  for (std::size_t s = 0; s < samples; ++s) {
+    const double ins_mm = ins[s * 3];
+    for (int k = 0; k <= 3; ++k) {
+      const Eigen::Vector3d want(0.0, 0.0, ins_mm - 30.0 + 10.0 * k);
+      worst = std::max(worst, (d.points[s * 4 + static_cast<std::size_t>(k)] - want).norm());
+    }
+  }
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_GT(ins.back(), 4.0);
+  // Snapshots: at most 100 PNG files, numbered from 0.
+  int pngs = 0;
+  for (const auto& e : fs::directory_iterator(frames)) {
+    std::ifstream f(e.path(), std::ios::binary);
+    char sig[8] = {};
+    f.read(sig, 8);
+    EXPECT_EQ(std::string(sig + 1, 3), "PNG") << e.path();
+    ++pngs;
+  }
+  EXPECT_EQ(pngs, static_cast<int>(std::min<std::size_t>(samples, 100)));
+  EXPECT_TRUE(fs::exists(frames / "frame_0000.png"));
 }

@@ -51,8 +51,9 @@ TEST(StepOrder, MetricsOfASyntheticTrajectory) {
 }
 
 TEST(StepOrder, SemiImplicitAgreesWithRk4OnTheFigure4Chain) {
-  // The semi-implicit step at 1e-4 s against RK4 at a step ten times smaller (0.4 of its
-  // stability bound), over the transient: angles within 0.05 degree.
+  // The semi-implicit step at 1e-4 s against RK4 at its stable step (stable_time_step, half
+  // of its stability bound on the light head link's sheath damping, rounded down to divide the
+  // 1 ms sampling), over the transient: angles within 0.05 degree.
   const SimulationModel m = fig4_model();
   StepOrderOptions o;
   o.duration_s = 1.0;
@@ -60,7 +61,7 @@ TEST(StepOrder, SemiImplicitAgreesWithRk4OnTheFigure4Chain) {
   o.dt_s = 1e-4;
   const StepOrderResult semi = run_step_order(m, o);
   o.integrator = Integrator::RK4;
-  o.dt_s = 1e-5;
+  o.dt_s = 1e-3 / std::ceil(1e-3 / stable_time_step(m, false, Integrator::RK4));
   const StepOrderResult rk4 = run_step_order(m, o);
   ASSERT_EQ(semi.trajectory.samples(), rk4.trajectory.samples());
   double worst = 0.0;
@@ -85,11 +86,11 @@ TEST(StepOrder, Figure4FifteenLinksTenDegrees) {
     ASSERT_TRUE(std::isfinite(r.response_time_s[static_cast<size_t>(j)])) << "joint " << j + 1;
     EXPECT_LT(r.steady_error_deg[static_cast<size_t>(j)], 0.2) << "joint " << j + 1;
   }
-  // Measured 0.64 s for both the head and the median joint with the sample design; the paper's
-  // 0.4 s is not reached by these values (see the DISABLED test below). Tolerance 0.1 s:
+  // Measured 0.395 s for both the head and the median joint with the sample design (the paper's
+  // figure, checked against the paper in Figure4ResponseTimeIsThePapers below). Tolerance 0.05 s:
   // a regression guard on the measured figure.
-  EXPECT_NEAR(r.response_time_s[14], 0.64, 0.1);
-  EXPECT_NEAR(median(r.response_time_s), 0.64, 0.1);
+  EXPECT_NEAR(r.response_time_s[14], 0.395, 0.05);
+  EXPECT_NEAR(median(r.response_time_s), 0.395, 0.05);
   // The base links oscillate more than the head links (the paper: "oscillations near the base,
   // due to the important inertia supported"): overshoot and RMS deviation after 0.5 s of the
   // three base joints against the three head joints.
@@ -97,9 +98,11 @@ TEST(StepOrder, Figure4FifteenLinksTenDegrees) {
   EXPECT_GT(mean(r.rms_deviation_deg, 0, 3), mean(r.rms_deviation_deg, 12, 15));
 }
 
-// The issue's target: response time 0.4 s +- 0.1 s. Not met by the sample design (0.64 s): kept
-// visible as a disabled test until the defaults reach it.
-TEST(StepOrder, DISABLED_Figure4ResponseTimeIsThePapers) {
+// The paper's Figure 4 (section 2.3.3): response about 0.4 s (here +- 0.1 s, the issue's
+// tolerance, response time as defined in step_response.hpp), good precision (steady error under
+// 0.2 degree) and the base oscillating more than the head, with the sample design's documented
+// parameters (samples/designs/fig4-15-links.json).
+TEST(StepOrder, Figure4ResponseTimeIsThePapers) {
   const SimulationModel m = fig4_model();
   StepOrderOptions o;
   o.duration_s = 6.0;
@@ -107,4 +110,7 @@ TEST(StepOrder, DISABLED_Figure4ResponseTimeIsThePapers) {
   const StepOrderResult r = run_step_order(m, o);
   EXPECT_NEAR(median(r.response_time_s), 0.4, 0.1);
   EXPECT_NEAR(r.response_time_s[14], 0.4, 0.1);
+  for (int j = 0; j < 15; ++j) EXPECT_LT(r.steady_error_deg[static_cast<size_t>(j)], 0.2) << "joint " << j + 1;
+  EXPECT_GT(mean(r.overshoot_deg, 0, 3), 3.0 * mean(r.overshoot_deg, 12, 15) + 0.5);
+  EXPECT_GT(mean(r.rms_deviation_deg, 0, 3), mean(r.rms_deviation_deg, 12, 15));
 }
