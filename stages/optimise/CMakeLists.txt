@@ -1,5 +1,6 @@
-# endoproto_optimise: the genetic algorithm engine and the level-1 (geometric) objective, and the
-# thin endoproto-optimise. PCL (kd-tree) stays inside polyline_distance.cpp.
+# endoproto_optimise: the genetic algorithm engine, the level-1 (geometric) objective, the
+# mechanical levels 2 and 3 over the simulate library (in-process), and the thin
+# endoproto-optimise. PCL (kd-tree) stays inside polyline_distance.cpp.
 add_library(endoproto_optimise STATIC
   genome.cpp
   genetic_algorithm.cpp
@@ -10,15 +11,33 @@ add_library(endoproto_optimise STATIC
   level1_objective.cpp
   phantom_trajectories.cpp
   population_file.cpp
+  mechanical_genes.cpp
+  mechanical_task.cpp
+  mechanical_objective.cpp
+  mechanical_population.cpp
   run_report.cpp)
 target_include_directories(endoproto_optimise PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(endoproto_optimise SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(endoproto_optimise
-  PUBLIC endoproto_formats
+  PUBLIC endoproto_formats endoproto_simulate
   PRIVATE pcl_common pcl_kdtree Threads::Threads nlohmann_json::nlohmann_json)
 
 add_executable(endoproto-optimise main.cpp)
-target_link_libraries(endoproto-optimise PRIVATE endoproto_optimise CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(endoproto-optimise PRIVATE endoproto_optimise endoproto_cli CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# The CLI tests run the executables (endoproto-simulate replays a best design): build them first.
+# Deferred to the end of the configuration, when the test targets exist.
+function(endoproto_optimise_cli_test_dependency)
+  foreach(t test_optimise_cli test_mechanical_cli)
+    if(TARGET ${t})
+      add_dependencies(${t} endoproto-optimise)
+      if(TARGET endoproto-simulate)
+        add_dependencies(${t} endoproto-simulate)
+      endif()
+    endif()
+  endforeach()
+endfunction()
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL endoproto_optimise_cli_test_dependency)
 
 # The comparison with pagmo2's genetic algorithm, for scripts/bench-optimise only.
 find_package(Pagmo QUIET)

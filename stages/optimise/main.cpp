@@ -1,6 +1,10 @@
-// endoproto-optimise --level 1 --centreline CL --out BEST.json: the paper's genetic optimisation
-// of an endoscope for one inspection task. Level 1 (geometric) is implemented; levels 2 and 3
-// (mechanical, through the simulator) are refused with exit code 2.
+// endoproto-optimise --level 1|2|3 --centreline CL [--grid GRID] [--init ...] --out BEST.json:
+// the paper's genetic optimisation of an endoscope for one inspection task, in three levels:
+// 1 geometric (link lengths, stages/optimise/level1_objective.hpp), 2 degraded mechanical and
+// 3 full mechanical (actuator and joint parameters through the simulator,
+// stages/optimise/mechanical_objective.hpp). Follows stages/common/cli_main.hpp: usage errors
+// exit 2; bad input and failures one line on stderr and exit 1, before any evaluation, with no
+// output file written.
 #include <CLI/CLI.hpp>
 
 #include <cmath>
@@ -10,15 +14,17 @@
 #include <optional>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/chain_design.hpp"
+#include "formats/distance_grid_io.hpp"
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
+#include "stages/common/cli_main.hpp"
 #include "stages/optimise/genetic_algorithm.hpp"
 #include "stages/optimise/level1_objective.hpp"
+#include "stages/optimise/mechanical_population.hpp"
 #include "stages/optimise/population_file.hpp"
 #include "stages/optimise/run_report.hpp"
 #include "stages/optimise/trajectory.hpp"
@@ -69,7 +75,8 @@ std::invalid_argument as_option_error(const std::invalid_argument& e) {
       {"stagnation_epsilon", "--stagnation-eps"}, {"max_links", "--max-links"},
       {"k", "--k"},                         {"n_max", "--n-max"},
       {"progression_steps", "--progression-steps"}, {"samples_per_step", "--samples-per-step"},
-      {"joint_limit_deg", "--init: joints.limit_deg"}};
+      {"joint_limit_deg", "--init: joints.limit_deg"}, {"step_duration_s", "--step-duration"},
+      {"settle_s", "--settle"},             {"base.insertion_speed_mm_per_s", "--insertion-speed"}};
   const std::string what = e.what();
   const std::string field = what.substr(0, what.find(':'));
   for (const auto& [name, option] : kOptions)
@@ -79,7 +86,7 @@ std::invalid_argument as_option_error(const std::invalid_argument& e) {
 
 class ProgressBar {
  public:
-  explicit ProgressBar(int generations) : total_(generations), on_(::isatty(STDERR_FILENO) == 1) {}
+  ProgressBar(int generations, bool on) : total_(generations), on_(on) {}
   ~ProgressBar() {
     if (on_ && shown_) std::fputc('\n', stderr);
   }
@@ -104,20 +111,24 @@ class ProgressBar {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "Genetic optimisation of an articulated endoscope for an inspection task (Dumont, Kuhl, Bidaud, ISR 2002). "
-      "Level 1 (geometric): link lengths 4-18 mm by 2 mm and the link count, scored by "
+      "Genetic optimisation of an articulated endoscope for an inspection task (Dumont, Kuhl, Bidaud, ISR 2002), in "
+      "three levels. 1 geometric: link lengths 4-18 mm by 2 mm and the link count, scored by "
       "f = good * i * exp(-k dist) as the chain is pushed kinematically along the centreline from its source to "
-      "the target. Points on the command line are LPS mm.",
+      "the target. 2 degraded mechanical (--init: level 1's --population-out): SMA springs, lever arm, sheath and "
+      "servo gains tuned on the Figure 4 step experiment and a follow run without contact. 3 full mechanical "
+      "(--init: level 2's --population-out, --grid): the same genes on a run with contact against the duct. Points "
+      "on the command line are LPS mm.",
       "endoproto-optimise"};
   int level = 1;
   std::string centreline_path, frame = "lps", target_text, init_path, grid_path;
   std::string out_path, history_path, population_path, report_path;
   std::optional<int> target_branch;
+  std::optional<double> insertion_speed, step_duration, settle, dt;
   endoproto::TrajectoryTarget target;
   endoproto::GaSettings ga;
   endoproto::Level1Settings l1;
   long long seed = 1;
-  app.add_option("--level", level, "Optimisation level: 1 geometric; 2, 3 mechanical (not implemented yet)")
+  app.add_option("--level", level, "Optimisation level: 1 geometric, 2 degraded mechanical, 3 full mechanical")
       ->required();
   app.add_option("--centreline", centreline_path, "Centreline (.vtp .csv .json)")->required();
   app.add_option("--frame", frame, "Frame of a .vtp centreline without a SPACE tag (VMTK files: ras)")
@@ -130,31 +141,48 @@ int main(int argc, char** argv) {
   app.add_option("--target-tolerance", target.max_point_offset_mm,
                  "A --target farther than this from the centreline is refused (mm)")
       ->capture_default_str();
-  app.add_option("--grid", grid_path, "Distance grid of the duct (levels 2 and 3)");
+  app.add_option("--grid", grid_path, "Signed distance grid of the duct (.nrrd .mha, LPS mm): level 3");
   app.add_option("--init", init_path,
-                 "Base design (ChainDesign JSON: its lengths seed the population, its other fields are kept) or a "
-                 "population written by --population-out; default: the documented default design");
-  app.add_option("--population", ga.population, "Individuals per generation")->capture_default_str();
-  app.add_option("--generations", ga.generations, "Generations after the initial population")->capture_default_str();
+                 "Level 1: a base design (ChainDesign JSON: its lengths seed the population, its other fields are "
+                 "kept) or a level-1 population. Level 2 (required): level 1's --population-out, or a design. Level 3 "
+                 "(required): level 2's --population-out, or a design");
+  auto* pop_opt = app.add_option("--population", ga.population,
+                                 "Individuals per generation (default 40 at level 1, 16 at level 2, 12 at level 3)");
+  auto* gen_opt = app.add_option("--generations", ga.generations,
+                                 "Generations after the initial population (default 80 at level 1, 10 at level 2, 8 "
+                                 "at level 3)");
   app.add_option("--seed", seed, "Random seed (results are identical for any --threads)")->capture_default_str();
   app.add_option("--threads", ga.threads, "Evaluation threads (0: all cores)")->capture_default_str();
   app.add_option("--out", out_path, "Best design (ChainDesign JSON, for endoproto-simulate)")->required();
   app.add_option("--history", history_path, "Per-generation history (CSV)");
-  app.add_option("--population-out", population_path, "Last population (JSON), to continue or to start level 2");
+  app.add_option("--population-out", population_path, "Last population (JSON), to continue or to start the next level");
   app.add_option("--report", report_path, "Report (JSON)");
-  app.add_option("--max-links", l1.max_links, "Largest link count the genome expresses")->capture_default_str();
-  app.add_option("--k", l1.k, "k of f = good * i * exp(-k dist) and of good")->capture_default_str();
-  app.add_option("--n-max", l1.n_max, "Link count at which good = 2")->capture_default_str();
+  app.add_option("--max-links", l1.max_links, "Level 1: largest link count the genome expresses")->capture_default_str();
+  app.add_option("--k", l1.k, "Level 1: k of f = good * i * exp(-k dist) and of good")->capture_default_str();
+  app.add_option("--n-max", l1.n_max, "Level 1: link count at which good = 2")->capture_default_str();
   app.add_option("--progression-steps", l1.follow.progression_steps,
-                 "Steps of the sum dist from the source to the target (each 1/N of the target's arc)")
+                 "Level 1: steps of the sum dist from the source to the target (each 1/N of the target's arc)")
       ->capture_default_str();
-  app.add_option("--samples-per-step", l1.follow.samples_per_step, "Chain placements per progression step")
+  app.add_option("--samples-per-step", l1.follow.samples_per_step, "Level 1: chain placements per progression step")
       ->capture_default_str();
+  app.add_option("--insertion-speed", insertion_speed,
+                 "Levels 2, 3: insertion speed of every candidate, mm/s, written into the best design (default: the "
+                 "base design's)");
+  app.add_option("--step-duration", step_duration, "Level 2: duration of the step experiment, s (default 1.5)");
+  app.add_option("--settle", settle,
+                 "Levels 2, 3: simulated time allowed beyond target arc / insertion speed, s (default 0.5)");
+  app.add_option("--dt", dt,
+                 "Levels 2, 3: time step of the runs in the duct, s (default: level 2 the stable step, level 3 3e-5; "
+                 "both semi-implicit); never above the stable step without contact");
   app.add_option("--tournament", ga.tournament_size, "Tournament size of the selection")->capture_default_str();
   app.add_option("--crossover-rate", ga.crossover_rate, "Probability that a child is a crossover")
       ->capture_default_str();
   app.add_option("--bit-flip", ga.mutation.bit_flip, "Mutation: probability of each bit flip")->capture_default_str();
-  app.add_option("--count-mutation", ga.mutation.integer_change, "Mutation: probability that the link count moves")
+  app.add_option("--count-mutation", ga.mutation.integer_change,
+                 "Mutation: probability that the link count (level 1) or the lengths index (levels 2, 3) moves")
+      ->capture_default_str();
+  app.add_option("--real-mutation", ga.mutation.real_change,
+                 "Mutation: probability that each actuator or joint parameter moves (levels 2, 3)")
       ->capture_default_str();
   app.add_option("--elite", ga.elite_count, "Best individuals kept unchanged each generation")->capture_default_str();
   app.add_option("--stagnation", ga.stagnation_generations,
@@ -163,24 +191,24 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--stagnation-eps", ga.stagnation_epsilon, "Relative improvement threshold of --stagnation")
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "endoproto-optimise: " << e.what() << "\n";
-    return 1;
-  }
+  endoproto::cli::CommonFlags common;
+  endoproto::cli::add_common_flags(app, common);
 
-  if (level == 2 || level == 3) {
-    std::cerr << "endoproto-optimise: --level " << level
-              << ": not implemented yet (levels 2 and 3 need the simulate library)\n";
-    return 2;
-  }
-  try {
-    if (level != 1) throw std::invalid_argument("--level: expected 1, 2 or 3 (got " + std::to_string(level) + ")");
-    if (!grid_path.empty()) throw std::invalid_argument("--grid: level 1 is geometric and takes no grid");
-    if (ga.population < 2) throw std::invalid_argument("--population: must be at least 2 (got " + std::to_string(ga.population) + ")");
+  return endoproto::cli::run(app, argc, argv, [&]() -> int {
+    if (level < 1 || level > 3)
+      throw std::invalid_argument("--level: expected 1, 2 or 3 (got " + std::to_string(level) + ")");
+    if (level > 1 && pop_opt->count() == 0) ga.population = level == 2 ? 16 : 12;
+    if (level > 1 && gen_opt->count() == 0) ga.generations = level == 2 ? 10 : 8;
+    if (level == 1 && !grid_path.empty()) throw std::invalid_argument("--grid: level 1 is geometric and takes no grid");
+    if (level == 2 && !grid_path.empty())
+      throw std::invalid_argument("--grid: level 2 simulates without contact and takes no grid");
+    if (level == 3 && grid_path.empty())
+      throw std::invalid_argument("--grid: level 3 simulates contact: give the duct's distance grid");
+    if (level == 1 && (insertion_speed || step_duration || settle || dt))
+      throw std::invalid_argument("--insertion-speed, --step-duration, --settle, --dt: level 1 is kinematic");
+    if (level == 3 && step_duration) throw std::invalid_argument("--step-duration: level 3 runs no step experiment");
+    if (ga.population < 2)
+      throw std::invalid_argument("--population: must be at least 2 (got " + std::to_string(ga.population) + ")");
     if (ga.generations < 1)
       throw std::invalid_argument("--generations: must be at least 1 (got " + std::to_string(ga.generations) + ")");
     if (seed < 0) throw std::invalid_argument("--seed: must be >= 0");
@@ -190,6 +218,9 @@ int main(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw as_option_error(e);
     }
+    if (insertion_speed && !(std::isfinite(*insertion_speed) && *insertion_speed > 0.0))
+      throw std::invalid_argument("--insertion-speed: must be finite and > 0 mm/s");
+    if (dt && !(std::isfinite(*dt) && *dt > 0.0)) throw std::invalid_argument("--dt: must be finite and > 0 s");
     check_output(out_path, "--out");
     check_output(history_path, "--history");
     check_output(population_path, "--population-out");
@@ -205,45 +236,106 @@ int main(int argc, char** argv) {
     endoproto::OptimiseInit init;
     if (!init_path.empty()) {
       init = endoproto::read_optimise_init(init_path);
-    } else {
+    } else if (level == 1) {
       init.base_design = endoproto::default_base_design();
     }
-    l1.follow.joint_limit_deg = init.base_design.joints.limit_deg;
-    std::optional<endoproto::Level1Objective> built;
+    ProgressBar bar(ga.generations, endoproto::cli::show_progress(common));
+    const auto progress = [&](const endoproto::GenerationRecord& r) {
+      bar.show(r);
+      endoproto::cli::log_event("progress", {{"step", "generation"},
+                                             {"fraction", double(r.generation) / double(ga.generations)},
+                                             {"elapsed_s", r.wall_time_s}});
+    };
+
+    if (level == 1) {
+      l1.follow.joint_limit_deg = init.base_design.joints.limit_deg;
+      std::optional<endoproto::Level1Objective> built;
+      try {
+        built.emplace(std::move(trajectory), l1);
+      } catch (const std::invalid_argument& e) {
+        throw as_option_error(e);
+      }
+      endoproto::Level1Objective& objective = *built;
+      const std::vector<endoproto::Genome> initial = endoproto::initial_genomes(init, objective, ga.population);
+      const endoproto::GaResult result = endoproto::run_genetic_algorithm(objective, ga, initial, progress);
+
+      const endoproto::Level1Figures best = objective.figures(result.best.genome, result.best.evaluation);
+      endoproto::write_chain_design(out_path, endoproto::level1_best_design(init.base_design, best, ga.seed));
+      if (!history_path.empty())
+        endoproto::write_file_atomic(history_path, endoproto::history_csv_text(result.history));
+      if (!population_path.empty())
+        endoproto::write_population(population_path, objective, result.population, init.base_design,
+                                    static_cast<int>(result.history.size()) - 1, ga.seed);
+      if (!report_path.empty()) {
+        endoproto::Level1RunInfo info;
+        info.objective = &objective;
+        info.settings = &ga;
+        info.result = &result;
+        info.threads = result.threads;
+        info.centreline = centreline_path;
+        info.init = init_path;
+        endoproto::write_file_atomic(report_path, endoproto::level1_report_json_text(info));
+      }
+      std::printf(
+          "best: %d links, %.0f mm, f = %.6g, reached %d/%d, max distance %.3f mm; %ld evaluations in %.3f s\n",
+          best.n_links, best.total_length_mm, best.f, best.reached_index, best.target_index, best.max_distance_mm,
+          result.evaluations, result.wall_time_s);
+      return 0;
+    }
+
+    // Levels 2 and 3: everything is checked before the grid is read and the first simulation runs.
+    if (insertion_speed) init.base_design.base.insertion_speed_mm_per_s = *insertion_speed;
+    const endoproto::MechanicalStart start =
+        endoproto::mechanical_start(init, level, trajectory, ga.population, ga.seed);
+    endoproto::MechanicalSettings ms = endoproto::default_mechanical_settings(level);
+    if (step_duration) ms.step_duration_s = *step_duration;
+    if (settle) ms.duct.settle_s = *settle;
+    if (dt) ms.duct.dt_s = *dt;
+    std::optional<endoproto::DistanceGrid> grid;
+    if (level == 3) grid = endoproto::read_distance_grid(grid_path);
+    const endoproto::MechanicalTask task(std::move(trajectory), grid ? &*grid : nullptr, grid_path);
+    std::optional<endoproto::MechanicalObjective> built;
     try {
-      built.emplace(std::move(trajectory), l1);
+      built.emplace(start.base, start.table, task, ms);
     } catch (const std::invalid_argument& e) {
       throw as_option_error(e);
     }
-    endoproto::Level1Objective& objective = *built;
-    const std::vector<endoproto::Genome> initial = endoproto::initial_genomes(init, objective, ga.population);
+    endoproto::MechanicalObjective& objective = *built;
 
-    ProgressBar bar(ga.generations);
-    const endoproto::GaResult result = endoproto::run_genetic_algorithm(
-        objective, ga, initial, [&](const endoproto::GenerationRecord& r) { bar.show(r); });
+    const endoproto::MechanicalFigures reference = objective.evaluate_design(objective.decode(start.reference));
+    const endoproto::GaResult result = endoproto::run_genetic_algorithm(objective, ga, start.initial, progress);
+    const endoproto::MechanicalFigures best = endoproto::MechanicalFigures::unpack(result.best.evaluation.figures);
 
-    const endoproto::Level1Figures best = objective.figures(result.best.genome, result.best.evaluation);
-    endoproto::write_chain_design(out_path, endoproto::level1_best_design(init.base_design, best, ga.seed));
+    endoproto::write_chain_design(out_path, endoproto::mechanical_best_design(objective, result.best.genome, best, ga.seed));
     if (!history_path.empty()) endoproto::write_file_atomic(history_path, endoproto::history_csv_text(result.history));
     if (!population_path.empty())
-      endoproto::write_population(population_path, objective, result.population, init.base_design,
-                                  static_cast<int>(result.history.size()) - 1, ga.seed);
+      endoproto::write_file_atomic(population_path,
+                                   endoproto::mechanical_population_json_text(
+                                       objective, result.population, static_cast<int>(result.history.size()) - 1,
+                                       ga.seed));
     if (!report_path.empty()) {
-      endoproto::Level1RunInfo info;
+      endoproto::MechanicalRunInfo info;
       info.objective = &objective;
       info.settings = &ga;
       info.result = &result;
       info.threads = result.threads;
       info.centreline = centreline_path;
+      info.grid = grid_path;
       info.init = init_path;
-      endoproto::write_file_atomic(report_path, endoproto::level1_report_json_text(info));
+      info.reference = reference;
+      info.reference_genome = start.reference;
+      endoproto::write_file_atomic(report_path, endoproto::mechanical_report_json_text(info));
     }
-    std::printf("best: %d links, %.0f mm, f = %.6g, reached %d/%d, max distance %.3f mm; %ld evaluations in %.3f s\n",
-                best.n_links, best.total_length_mm, best.f, best.reached_index, best.target_index,
-                best.max_distance_mm, result.evaluations, result.wall_time_s);
+    const double f_best = endoproto::MechanicalObjective::fitness_from_cost(best.cost);
+    const double f_ref = endoproto::MechanicalObjective::fitness_from_cost(reference.cost);
+    std::printf(
+        "best: %d links, cost %.4g (f = %.4g), reference (level-1 lengths, base actuators) cost %.4g (f = %.4g): cost "
+        "%.1f %% lower, f x %.3g; reached %d/%d, max distance %.3f mm; %ld evaluations in %.1f s (CPU %.1f s)\n",
+        static_cast<int>(best.n_links), best.cost, f_best, reference.cost, f_ref,
+        reference.cost > 0.0 ? 100.0 * (1.0 - best.cost / reference.cost) : 0.0, f_best / f_ref,
+        std::isfinite(best.reached_index) ? static_cast<int>(best.reached_index) : -1,
+        static_cast<int>(best.target_index), best.max_distance_mm, result.evaluations, result.wall_time_s,
+        result.cpu_time_s);
     return 0;
-  } catch (const std::exception& e) {
-    std::cerr << "endoproto-optimise: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

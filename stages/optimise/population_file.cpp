@@ -44,14 +44,46 @@ void read_population(const json& top, const std::string& where, OptimiseInit& in
   const long version = integer(member(top, "version", where, ""), where, "version");
   if (version != 1) fail(where, "version", "expected 1 (got " + std::to_string(version) + ")");
   const long level = integer(member(top, "level", where, ""), where, "level");
-  if (level != 1) fail(where, "level", "a level-" + std::to_string(level) + " population cannot initialise level 1");
+  if (level < 1 || level > 3) fail(where, "level", "expected 1, 2 or 3 (got " + std::to_string(level) + ")");
+  init.level = static_cast<int>(level);
   const json& layout = member(top, "layout", where, "");
   if (!layout.is_object()) fail(where, "layout", "expected an object");
-  init.max_links = static_cast<int>(integer(member(layout, "max_links", where, "layout"), where, "layout.max_links"));
-  init.length_bits =
-      static_cast<int>(integer(member(layout, "length_bits", where, "layout"), where, "layout.length_bits"));
-  init.min_length_mm = number(member(layout, "min_length_mm", where, "layout"), where, "layout.min_length_mm");
-  init.length_step_mm = number(member(layout, "length_step_mm", where, "layout"), where, "layout.length_step_mm");
+  if (level == 1) {
+    init.max_links = static_cast<int>(integer(member(layout, "max_links", where, "layout"), where, "layout.max_links"));
+    init.length_bits =
+        static_cast<int>(integer(member(layout, "length_bits", where, "layout"), where, "layout.length_bits"));
+    init.min_length_mm = number(member(layout, "min_length_mm", where, "layout"), where, "layout.min_length_mm");
+    init.length_step_mm = number(member(layout, "length_step_mm", where, "layout"), where, "layout.length_step_mm");
+  } else {
+    const json& table = member(layout, "lengths_table", where, "layout");
+    if (!table.is_array() || table.empty() || table.size() > kMaxIndividuals)
+      fail(where, "layout.lengths_table", "expected a non-empty array of link-length lists");
+    for (std::size_t i = 0; i < table.size(); ++i) {
+      const std::string path = "layout.lengths_table[" + std::to_string(i) + "]";
+      if (!table[i].is_array() || table[i].empty() || table[i].size() > 1000)
+        fail(where, path, "expected a list of 1 to 1000 link lengths (mm)");
+      std::vector<double> lengths;
+      for (std::size_t k = 0; k < table[i].size(); ++k)
+        lengths.push_back(number(table[i][k], where, path + "[" + std::to_string(k) + "]"));
+      init.lengths_table.push_back(std::move(lengths));
+    }
+    const json& reals = member(layout, "reals", where, "layout");
+    if (!reals.is_array() || reals.size() > 4096) fail(where, "layout.reals", "expected an array of gene specs");
+    for (std::size_t i = 0; i < reals.size(); ++i) {
+      const std::string path = "layout.reals[" + std::to_string(i) + "]";
+      if (!reals[i].is_object()) fail(where, path, "expected an object");
+      RealGeneSpec g;
+      const json& name = member(reals[i], "name", where, path);
+      const json& unit = member(reals[i], "unit", where, path);
+      if (!name.is_string()) fail(where, path + ".name", "expected a string");
+      if (!unit.is_string()) fail(where, path + ".unit", "expected a string");
+      g.name = name.get<std::string>();
+      g.unit = unit.get<std::string>();
+      g.min = number(member(reals[i], "min", where, path), where, path + ".min");
+      g.max = number(member(reals[i], "max", where, path), where, path + ".max");
+      init.real_genes.push_back(std::move(g));
+    }
+  }
   const json& base = member(top, "base_design", where, "");
   if (!base.is_object()) fail(where, "base_design", "expected an object");
   init.base_design = parse_chain_design(base.dump(), where + ": base_design");
@@ -125,7 +157,7 @@ OptimiseInit read_optimise_init(const std::filesystem::path& path) {
   }
   if (init.base_design.joints.axis_pattern != AxisPattern::AlternateXY)
     fail(where, init.is_population ? "base_design.joints.axis_pattern" : "joints.axis_pattern",
-         "level 1 needs \"alternate_xy\": the link count varies, an explicit axis list cannot follow it");
+         "the optimiser needs \"alternate_xy\": the link count varies, an explicit axis list cannot follow it");
   return init;
 }
 
@@ -133,6 +165,9 @@ std::vector<Genome> initial_genomes(const OptimiseInit& init, const Level1Object
   std::vector<Genome> out;
   if (init.path.empty()) return out;
   const std::string where = init.path.string();
+  if (init.is_population && init.level != 1)
+    fail(where, "level",
+         "a level-" + std::to_string(init.level) + " population cannot initialise level 1: inconsistent --init");
   if (!init.is_population) {
     out.push_back(objective.encode(init.design_lengths_mm, where));
     return out;

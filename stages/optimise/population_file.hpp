@@ -10,6 +10,10 @@
 //                     "genome": {"bits": "0110...", "integers": [n_links], "reals": []}}, ...]}
 // best first. "bits" is the whole genome, unexpressed link genes included; f, n_links and
 // link_lengths_mm are for readers and are recomputed, not trusted, when the file is read back.
+// Levels 2 and 3 (mechanical_genes.hpp) write "level": 2 or 3 and
+//    "layout": {"lengths_table": [[mm, ...], ...], "reals": [{"name", "unit", "min", "max"}, ...]},
+//    individuals with "genome": {"bits": "", "integers": [lengths index], "reals": [...]}, and
+// "base_design" the design whose other fields every individual shares.
 #pragma once
 
 #include <filesystem>
@@ -29,6 +33,7 @@ struct OptimiseInit {
   std::filesystem::path path;  // empty: no --init
   ChainDesign base_design;     // the design whose lengths the optimiser replaces
   bool is_population = false;
+  int level = 0;  // a population's level (1, 2 or 3)
   // A design: its own lengths, the seed of the initial population.
   std::vector<double> design_lengths_mm;
   // A population: its layout and genomes, checked against the objective by initial_genomes.
@@ -36,6 +41,9 @@ struct OptimiseInit {
   double min_length_mm = 0.0, length_step_mm = 0.0;
   int length_bits = 0;
   std::vector<Genome> genomes;
+  // A level-2 or level-3 population: its lengths table and real-gene layout.
+  std::vector<std::vector<double>> lengths_table;
+  std::vector<RealGeneSpec> real_genes;
 };
 
 // The default base design when there is no --init: ChainDesign's documented defaults, which
@@ -44,15 +52,16 @@ ChainDesign default_base_design();
 
 // Reads --init (files up to 64 MiB). Throws FormatError naming the file and the field for an
 // unreadable file, a format that is neither "endoproto-chain-design" nor
-// "endoproto-ga-population", a level other than 1, or a malformed individual; and for a design
-// whose joints.axis_pattern is not alternate_xy (level 1 varies the link count, an explicit axis
-// list cannot follow it).
+// "endoproto-ga-population", a level other than 1, 2 or 3, or a malformed individual; and for a
+// design whose joints.axis_pattern is not alternate_xy (the link count varies between
+// candidates, an explicit axis list cannot follow it).
 OptimiseInit read_optimise_init(const std::filesystem::path& path);
 
 // The initial genomes for the objective: the design's lengths encoded (FormatError naming
 // "links.lengths_mm[i]" when a length is off the genome's grid), or the population's genomes
 // (FormatError naming "layout..." when its layout differs from the objective's, or
-// "individuals[i].genome..." for an invalid genome). At most `population` genomes are kept.
+// "individuals[i].genome..." for an invalid genome, "level" for a level-2 or level-3
+// population). At most `population` genomes are kept.
 std::vector<Genome> initial_genomes(const OptimiseInit& init, const Level1Objective& objective, int population);
 
 std::string population_json_text(const Level1Objective& objective, const std::vector<Individual>& population,

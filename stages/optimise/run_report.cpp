@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -16,7 +17,216 @@ std::string num(double x) {
   return buffer;
 }
 
+using ordered_json = nlohmann::ordered_json;
+
+ordered_json number_or_null(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
+
+const char* controller_name(ControllerType t) {
+  switch (t) {
+    case ControllerType::Passive: return "passive";
+    case ControllerType::Follow: return "follow";
+    case ControllerType::Agents: return "agents";
+  }
+  return "passive";
+}
+
+const char* integrator_name(sim::Integrator i) {
+  switch (i) {
+    case sim::Integrator::RK2: return "rk2";
+    case sim::Integrator::RK4: return "rk4";
+    case sim::Integrator::SemiImplicit: return "semi-implicit";
+  }
+  return "rk4";
+}
+
+// The figures of one candidate as the report writes them (best and reference alike).
+ordered_json mechanical_candidate_json(const MechanicalObjective& o, const ChainDesign& d, const MechanicalFigures& f) {
+  const MechanicalSettings& s = o.settings();
+  const double depth = o.task().target_arc_mm();
+  ordered_json j;
+  j["f"] = MechanicalObjective::fitness_from_cost(f.cost);
+  j["cost"] = f.cost;
+  j["n_links"] = d.link_count();
+  j["link_lengths_mm"] = d.links.lengths_mm;
+  j["total_length_mm"] = chain_length_mm(d);
+  j["reached_index"] = number_or_null(f.reached_index);
+  j["target_index"] = o.task().trajectory().target_index;
+  j["reach_fraction"] = number_or_null(f.reach_fraction);
+  j["max_distance_mm"] = number_or_null(f.max_distance_mm);
+  j["mean_distance_mm"] = number_or_null(f.mean_distance_mm);
+  j["rms_distance_mm"] = number_or_null(f.rms_distance_mm);
+  j["diverged"] = f.diverged != 0.0;
+  if (f.diverged != 0.0) j["divergence"] = f.divergence;
+  // endoproto-simulate's report keys for the run in the duct.
+  j["controller"] = controller_name(d.controller.type);
+  j["links"] = d.link_count();
+  j["contact"] = s.level == 3;
+  j["dt_s"] = number_or_null(f.dt_s);
+  j["integrator"] = integrator_name(s.duct.integrator);
+  j["insertion_speed_mm_per_s"] = d.base.insertion_speed_mm_per_s;
+  j["depth_mm"] = depth;
+  j["duration_s"] = depth / d.base.insertion_speed_mm_per_s + s.duct.settle_s;
+  j["simulated_time_s"] = number_or_null(f.simulated_time_s);
+  j["wall_time_s"] = number_or_null(f.eval_wall_time_s);
+  j["real_time_factor"] = number_or_null(f.simulated_time_s / f.eval_wall_time_s);
+  j["steps"] = number_or_null(f.steps);
+  j["reached_depth_mm"] = number_or_null(f.reached_depth_mm);
+  j["reached_target"] = f.reached_target == 1.0;
+  j["time_to_target_s"] = number_or_null(f.time_to_target_s);
+  j["stalled"] = f.stalled == 1.0;
+  j["stall_time_s"] = number_or_null(f.stall_time_s);
+  j["max_contact_force_N"] = number_or_null(f.max_contact_force_N);
+  j["mean_contact_force_N"] = number_or_null(f.mean_contact_force_N);
+  j["contact_impulse_Ns"] = number_or_null(f.contact_impulse_Ns);
+  j["max_penetration_mm"] = number_or_null(f.max_penetration_mm);
+  j["max_self_overlap_mm"] = number_or_null(f.max_self_overlap_mm);
+  j["max_centreline_deviation_mm"] = number_or_null(f.max_centreline_deviation_mm);
+  j["sma_energy_J"] = number_or_null(f.sma_energy_J);
+  if (s.level == 2)
+    j["step_order"] = {{"order_deg", s.step_order_deg},
+                       {"duration_s", s.step_duration_s},
+                       {"dt_s", number_or_null(f.step_dt_s)},
+                       {"integrator", integrator_name(s.duct.integrator)},
+                       {"response_band", 0.05},
+                       {"max_response_time_s", number_or_null(f.step_response_time_s)},
+                       {"max_overshoot_deg", number_or_null(f.step_overshoot_deg)},
+                       {"max_steady_error_deg", number_or_null(f.step_steady_error_deg)},
+                       {"sma_energy_J", number_or_null(f.step_energy_J)}};
+  if (s.level == 2)
+    j["terms"] = {{"tracking", number_or_null(f.term_tracking)},
+                  {"response", number_or_null(f.term_response)},
+                  {"overshoot", number_or_null(f.term_overshoot)},
+                  {"energy", number_or_null(f.term_energy)}};
+  else
+    j["terms"] = {{"reach", number_or_null(f.term_reach)},
+                  {"mean_force", number_or_null(f.term_mean_force)},
+                  {"max_force", number_or_null(f.term_max_force)},
+                  {"energy", number_or_null(f.term_energy)}};
+  ordered_json p;
+  const ChainDesign& b = d;
+  p["sma.wire_diameter_mm"] = b.sma.wire_diameter_mm;
+  p["sma.coil_diameter_mm"] = b.sma.coil_diameter_mm;
+  p["sma.active_coils"] = b.sma.active_coils;
+  p["sma.lever_arm_mm"] = b.sma.lever_arm_mm;
+  p["joints.stiffness_Nmm_per_rad"] = b.joints.stiffness_Nmm_per_rad;
+  p["joints.damping_Nmms_per_rad"] = b.joints.damping_Nmms_per_rad;
+  p["controller.kp_W_per_rad"] = b.controller.kp_W_per_rad;
+  p["controller.ki_W_per_rad_s"] = b.controller.ki_W_per_rad_s;
+  j["parameters"] = p;
+  return j;
+}
+
+ordered_json term_json(const CostTerm& t) { return {{"weight", t.weight}, {"scale", t.scale}}; }
+
 }  // namespace
+
+ChainDesign mechanical_best_design(const MechanicalObjective& objective, const Genome& best,
+                                   const MechanicalFigures& f, std::uint64_t seed) {
+  ChainDesign d = objective.decode(best);
+  const int level = objective.settings().level;
+  d.name = "optimised-level" + std::to_string(level);
+  std::ostringstream s;
+  s.precision(6);
+  s << "Level-" << level << " (" << (level == 2 ? "degraded mechanical, no contact" : "full mechanical, with contact")
+    << ") genetic optimisation, seed " << seed << ": " << d.link_count() << " links (level 1's lengths), cost "
+    << f.cost << ", f = " << MechanicalObjective::fitness_from_cost(f.cost)
+    << "; SMA springs, lever arm, sheath and servo gains optimised, every other field from the base design"
+    << (objective.base_design().name.empty() ? "" : " '" + objective.base_design().name + "'") << ".";
+  d.description = s.str();
+  return d;
+}
+
+std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
+  const MechanicalObjective& o = *info.objective;
+  const GaSettings& s = *info.settings;
+  const GaResult& r = *info.result;
+  const MechanicalSettings& ms = o.settings();
+  const MechanicalFigures best = MechanicalFigures::unpack(r.best.evaluation.figures);
+  const ChainDesign best_design = o.decode(r.best.genome);
+  const ChainDesign ref_design = o.decode(info.reference_genome);
+  ordered_json j;
+  j["format"] = "endoproto-optimise-report";
+  j["version"] = 1;
+  j["level"] = ms.level;
+  j["population"] = s.population;
+  j["generations"] = static_cast<int>(r.history.size()) - 1;
+  j["generations_requested"] = s.generations;
+  j["stopped_on_stagnation"] = r.stopped_on_stagnation;
+  j["evaluations"] = r.evaluations;
+  j["seed"] = s.seed;
+  j["threads"] = info.threads;
+  j["wall_time_s"] = r.wall_time_s;
+  j["evaluations_per_s"] = r.wall_time_s > 0.0 ? double(r.evaluations) / r.wall_time_s : 0.0;
+  j["cpu_time_s"] = r.cpu_time_s;
+  j["best"] = mechanical_candidate_json(o, best_design, best);
+  j["reference"] = mechanical_candidate_json(o, ref_design, info.reference);
+  j["reference"]["what"] = "level 1's best link lengths with the base design's actuator and joint parameters";
+  const double cb = best.cost, cr = info.reference.cost;
+  const double fb = MechanicalObjective::fitness_from_cost(cb), fr = MechanicalObjective::fitness_from_cost(cr);
+  j["improvement"] = {{"cost_reference", cr},
+                      {"cost_best", cb},
+                      {"cost_reduction", cr > 0.0 ? 1.0 - cb / cr : 0.0},
+                      {"f_reference", fr},
+                      {"f_best", fb},
+                      {"f_ratio", fb / fr}};
+  const MechanicalWeights& w = ms.weights;
+  ordered_json obj;
+  obj["f"] = "1 / (1 + cost)";
+  if (ms.level == 2) {
+    obj["cost"] =
+        "tracking.weight * rms_distance_mm / tracking.scale + response.weight * max_response_time_s / response.scale "
+        "+ overshoot.weight * max_overshoot_deg / overshoot.scale + energy.weight * (step + follow sma_energy_J) / "
+        "energy.scale";
+    obj["weights"] = {{"tracking", term_json(w.tracking)},
+                      {"response", term_json(w.response)},
+                      {"overshoot", term_json(w.overshoot)},
+                      {"energy", term_json(w.energy2)}};
+    obj["step_order_deg"] = ms.step_order_deg;
+    obj["step_duration_s"] = ms.step_duration_s;
+  } else {
+    obj["cost"] =
+        "reach.weight * (1 - reach_fraction) / reach.scale + mean_force.weight * mean_contact_force_N / "
+        "mean_force.scale + max_force.weight * max_contact_force_N / max_force.scale + energy.weight * sma_energy_J / "
+        "energy.scale";
+    obj["weights"] = {{"reach", term_json(w.reach)},
+                      {"mean_force", term_json(w.mean_force)},
+                      {"max_force", term_json(w.max_force)},
+                      {"energy", term_json(w.energy3)}};
+  }
+  obj["diverged_cost"] = ms.diverged_cost;
+  obj["settle_s"] = ms.duct.settle_s;
+  obj["sample_period_s"] = ms.duct.sample_period_s;
+  obj["integrator"] = integrator_name(ms.duct.integrator);
+  obj["dt_s"] = ms.duct.dt_s > 0.0 ? ordered_json(ms.duct.dt_s) : ordered_json("stable_time_step");
+  ordered_json genes = ordered_json::array();
+  for (const RealGeneSpec& g : o.layout().reals)
+    genes.push_back({{"name", g.name}, {"unit", g.unit}, {"min", g.min}, {"max", g.max}});
+  obj["genes"] = genes;
+  obj["lengths_table_size"] = o.table().size();
+  j["objective"] = obj;
+  j["ga"] = {{"tournament_size", s.tournament_size},
+             {"crossover_rate", s.crossover_rate},
+             {"real_mutation_rate", s.mutation.real_change},
+             {"real_mutation_sigma_fraction", s.mutation.real_sigma_fraction},
+             {"lengths_mutation_rate", s.mutation.integer_change},
+             {"lengths_mutation_spread", s.mutation.integer_spread},
+             {"elite_count", s.elite_count},
+             {"stagnation_generations", s.stagnation_generations},
+             {"stagnation_epsilon", s.stagnation_epsilon}};
+  const Trajectory& t = o.task().trajectory();
+  const Eigen::Vector3d& a = t.points_mm.front();
+  const Eigen::Vector3d& b = t.points_mm[static_cast<std::size_t>(t.target_index)];
+  j["trajectory"] = {{"centreline", info.centreline},
+                     {"grid", info.grid.empty() ? ordered_json(nullptr) : ordered_json(info.grid)},
+                     {"frame", "LPS"},
+                     {"points", t.size()},
+                     {"target_index", t.target_index},
+                     {"target_arc_mm", t.target_arc_mm()},
+                     {"source_mm", {a.x(), a.y(), a.z()}},
+                     {"target_mm", {b.x(), b.y(), b.z()}}};
+  j["init"] = info.init.empty() ? ordered_json(nullptr) : ordered_json(info.init);
+  return j.dump(2) + "\n";
+}
 
 ChainDesign level1_best_design(const ChainDesign& base, const Level1Figures& best, std::uint64_t seed) {
   ChainDesign d = base;

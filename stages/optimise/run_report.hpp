@@ -1,9 +1,9 @@
-// What a level-1 run hands back: the best design as a ChainDesign the simulator takes as it is,
+// What a run hands back: the best design as a ChainDesign the simulator takes as it is,
 // the per-generation history (CSV) and the report (JSON).
 //
 // History CSV: a header line, then one row per generation (0 = the initial population):
 //   generation,best,mean,worst,diversity,evaluations,wall_time_s
-// Report JSON keys that scripts rely on: level, population, generations (run), evaluations,
+// Level-1 report JSON keys that scripts rely on: level, population, generations (run), evaluations,
 // seed, threads, wall_time_s, evaluations_per_s, and best {f, n_links, link_lengths_mm,
 // total_length_mm, reached_index, target_index, max_distance_mm, mean_distance_mm}; plus
 // cpu_time_s (all threads), the settings and the trajectory, for the record. Points are LPS mm.
@@ -14,6 +14,7 @@
 #include "formats/chain_design.hpp"
 #include "stages/optimise/genetic_algorithm.hpp"
 #include "stages/optimise/level1_objective.hpp"
+#include "stages/optimise/mechanical_objective.hpp"
 
 namespace endoproto {
 
@@ -32,5 +33,32 @@ struct Level1RunInfo {
   std::string init;                // --init path or empty
 };
 std::string level1_report_json_text(const Level1RunInfo& info);
+
+// Levels 2 and 3. BEST.json is the decoded best candidate (mechanical_genes.hpp). The report
+// has the level-1 keys (best.f, n_links, link_lengths_mm, total_length_mm, reached_index,
+// target_index, max_distance_mm, mean_distance_mm: here from the simulated run), and in best the
+// simulation report's keys of endoproto-simulate for the run in the duct (controller, links,
+// dt_s, integrator, simulated_time_s, wall_time_s, real_time_factor, steps, reached_depth_mm,
+// reached_target, time_to_target_s, stalled, stall_time_s, max_contact_force_N,
+// mean_contact_force_N, contact_impulse_Ns, max_penetration_mm, max_self_overlap_mm,
+// max_centreline_deviation_mm, sma_energy_J), with depth_mm and duration_s, the options that
+// run it again; level 2 adds best.step_order (the Figure 4 experiment's figures). best.cost and
+// best.terms break the objective down; best.parameters lists the genes. "reference" holds the
+// same for the reference design (level 1's best lengths with the base design's parameters) and
+// "improvement" compares: cost_reference, cost_best, cost_reduction = 1 - cost_best /
+// cost_reference, f_reference, f_best, f_ratio = f_best / f_reference.
+ChainDesign mechanical_best_design(const MechanicalObjective& objective, const Genome& best,
+                                   const MechanicalFigures& figures, std::uint64_t seed);
+
+struct MechanicalRunInfo {
+  const MechanicalObjective* objective = nullptr;
+  const GaSettings* settings = nullptr;
+  const GaResult* result = nullptr;
+  int threads = 0;
+  std::string centreline, grid, init;  // input paths, for the record
+  MechanicalFigures reference;         // evaluate_design of the reference
+  Genome reference_genome;
+};
+std::string mechanical_report_json_text(const MechanicalRunInfo& info);
 
 }  // namespace endoproto

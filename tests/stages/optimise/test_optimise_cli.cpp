@@ -1,7 +1,7 @@
 // endoproto-optimise run as a user runs it: its best design reads back as a ChainDesign with the
 // reported lengths, its history and report carry what scripts rely on, a saved population
-// restarts a run where it stopped, and bad input is a one-line error (exit 1) before any
-// evaluation, leaving no output.
+// restarts a run where it stopped, and bad input is a one-line error (exit 1; usage errors exit
+// 2) before any evaluation, leaving no output. Levels 2 and 3: test_mechanical_cli.cpp.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -204,7 +204,6 @@ TEST(OptimiseCli, BadInputIsOneLineExitOneAndLeavesNoOutput) {
       {aorta() + " --init '" + (d / "off-grid.json").string() + "'", "off-grid.json: links.lengths_mm[1]: 5 mm"},
       {aorta() + " --init '" + p20 + "'", "p20.json: layout.max_links: is 20, the run expects 40"},
       {aorta() + " --init '" + (d / "missing.json").string() + "'", "missing.json"},
-      {aorta() + " --target-branch 0 --target 1,2,3", "excludes"},
       {aorta() + " --grid g.nrrd", "--grid"},
   };
   for (const Case& c : cases) {
@@ -216,11 +215,17 @@ TEST(OptimiseCli, BadInputIsOneLineExitOneAndLeavesNoOutput) {
   }
 }
 
-TEST(OptimiseCli, MechanicalLevelsAreRefusedAsNotImplemented) {
-  for (const char* level : {"2", "3"}) {
-    const CliRun r = run(std::string("--level ") + level + " " + aorta() + outputs("level"));
-    EXPECT_EQ(r.exit_code, 2);
-    EXPECT_NE(r.err.find("not implemented yet"), std::string::npos) << r.err;
-    EXPECT_FALSE(any_output("level"));
+TEST(OptimiseCli, UsageErrorsExitTwoWithOneLine) {
+  // The shared command-line contract (stages/common/cli_main.hpp): flags that do not parse, or
+  // exclude each other, are usage errors.
+  for (const std::string args : {aorta() + " --target-branch 0 --target 1,2,3", aorta() + " --no-such-flag",
+                                 aorta() + " --population many"}) {
+    const CliRun r = run("--level 1 " + args + outputs("usage"));
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.err;
+    EXPECT_EQ(line_count(r.err), 1) << args << "\n" << r.err;
+    EXPECT_FALSE(any_output("usage")) << args;
   }
+  const CliRun v = run("--version");
+  EXPECT_EQ(v.exit_code, 0);
+  EXPECT_EQ(v.out.rfind("endoproto-optimise ", 0), 0u) << v.out;
 }
