@@ -1,19 +1,23 @@
-# endoproto_render: the virtual endoscope (cameras, camera paths, headlight, ray casting). Embree
-# stays PRIVATE inside renderer.cpp; the library reads and writes no file. Frame output (PNG,
-# MP4 through OpenCV) is a library of its own for the two programs and their tests.
+# endoproto_render: the virtual endoscope (cameras, camera paths, headlight, ray casting) and the
+# outside overview (overview*.cpp). Embree stays PRIVATE inside renderer.cpp and overview.cpp; the
+# library reads and writes no file. Frame output (PNG, MP4 through OpenCV) and the overview's
+# colour bar are a library of their own for the two programs and their tests.
 add_library(endoproto_render STATIC
   camera.cpp
   headlight.cpp
   camera_path.cpp
   head_camera.cpp
   tile_pool.cpp
-  renderer.cpp)
+  renderer.cpp
+  colour_scale.cpp
+  overview.cpp
+  overview_scene.cpp)
 target_include_directories(endoproto_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_render
   PUBLIC endoproto_formats
   PRIVATE embree Threads::Threads)
 
-add_library(endoproto_render_output STATIC frame_output.cpp)
+add_library(endoproto_render_output STATIC frame_output.cpp overview_legend.cpp)
 target_include_directories(endoproto_render_output PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_render_output
   PUBLIC endoproto_render
@@ -37,7 +41,7 @@ function(endoproto_render_test_links)
   endif()
   if(TARGET test_render_cli)
     add_dependencies(test_render_cli endoproto-render)
-    target_link_libraries(test_render_cli PRIVATE opencv_core opencv_imgcodecs)
+    target_link_libraries(test_render_cli PRIVATE endoproto_render_output opencv_core opencv_imgcodecs)
   endif()
   if(TARGET test_head_camera AND TARGET endoproto_simulate)
     target_link_libraries(test_head_camera PRIVATE endoproto_simulate)

@@ -8,8 +8,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include <chrono>
-#include <ctime>
 #include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -59,6 +60,16 @@ Figure measure(std::size_t cameras, double min_seconds, const std::function<void
   return f;
 }
 
+// The machine's 1-minute load average, "?" where unknown: frames per second on a shared machine
+// mean little without it (CPU ms per frame do not depend on it).
+std::string load_average() {
+  double load[1] = {0.0};
+  if (::getloadavg(load, 1) != 1) return "?";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.2f", load[0]);
+  return text;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -70,7 +81,7 @@ int main(int argc, char** argv) {
   int threads = 2;
   double seconds = 2.0, step = 0.5;
   app.add_option("--mesh", mesh_path, "Mesh")->required();
-  app.add_option("--centreline", centreline_path, "Centreline: the flight along branch 0")->required();
+  app.add_option("--centreline", centreline_path, "Centreline: the flight from its source to the end of --branch")->required();
   app.add_option("--input-frame", input_frame, "Frame of untagged files")
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
@@ -81,6 +92,10 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", seconds, "Least time per figure, s")->check(CLI::Range(0.0, 600.0))->capture_default_str();
   app.add_option("--step", step, "Arc length between frames, mm")->check(CLI::Range(1e-3, 1e3))->capture_default_str();
   app.add_option("--work", work, "Folder for the written PNG frames (default: a temporary one)");
+  int branch = -1;
+  app.add_option("--branch", branch, "Fly to the far end of this branch (-1: the longest flight from the source)")
+      ->check(CLI::Range(-1, 1000000))
+      ->capture_default_str();
 
   return cli::run(app, argc, argv, [&] {
     const Frame frame = *parse_frame(input_frame);
@@ -92,6 +107,20 @@ int main(int argc, char** argv) {
     const Centreline cl = read_centreline(centreline_path, co);
     FlythroughOptions fo;
     fo.step_mm = step;
+    if (branch < 0) {
+      // An extracted tree's branch 0 may be a short stub: the longest flight shows the duct.
+      double longest = -1.0;
+      for (int b = 0; b < static_cast<int>(cl.branches.size()); ++b) {
+        const std::vector<Eigen::Vector3d> path = source_to_branch_end(cl, b, centreline_path);
+        double len = 0.0;
+        for (std::size_t i = 1; i < path.size(); ++i) len += (path[i] - path[i - 1]).norm();
+        if (len > longest) {
+          longest = len;
+          branch = b;
+        }
+      }
+    }
+    fo.branch = branch;
     const std::vector<Camera> cams = flythrough_cameras(cl, fo, centreline_path);
     const Headlight light;
 
@@ -110,8 +139,9 @@ int main(int argc, char** argv) {
 
     std::printf("mesh: %zu vertices, %zu triangles (scene built in %.3f s)\n", fast.vertex_count(),
                 fast.triangle_count(), build_s);
-    std::printf("flight: %zu frames along branch 0 every %.2f mm, %dx%d pixels, %ld core(s)\n", cams.size(),
-                step, width, height, ::sysconf(_SC_NPROCESSORS_ONLN));
+    std::printf("flight: %zu frames to the end of branch %d every %.2f mm, %dx%d pixels, %ld core(s), load "
+                "average %s\n",
+                cams.size(), branch, step, width, height, ::sysconf(_SC_NPROCESSORS_ONLN), load_average().c_str());
 
     RgbImage image, reference;
     long long hits = 0, rays = 0;

@@ -122,6 +122,20 @@ static void write_video(const fs::path& file, std::size_t count, const FrameOutp
   });
 }
 
+void write_png(const fs::path& file, const RgbImage& image, int png_compression) {
+  const std::string where = file.string();
+  if (png_compression < 0 || png_compression > 9) fail(where, "png_compression", "must be in [0, 9]");
+  if (image.width < 1 || image.height < 1 ||
+      image.rgb.size() != 3 * static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height))
+    fail(where, "", "the image is empty or its pixels do not match its size");
+  make_folder(file.parent_path(), where);
+  cv::Mat bgr;
+  std::vector<uchar> bytes;
+  const std::vector<int> params{cv::IMWRITE_PNG_COMPRESSION, png_compression};
+  if (!cv::imencode(".png", to_bgr(image, bgr), bytes, params)) fail(where, "", "PNG encoding failed");
+  write_file_atomic(file, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
 void write_frames(const fs::path& out, std::size_t count, const FrameOutputOptions& options,
                   const std::function<void(std::size_t, RgbImage&)>& render_frame) {
   if (options.png_compression < 0 || options.png_compression > 9)

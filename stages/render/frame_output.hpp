@@ -28,6 +28,10 @@ struct FrameOutputOptions {
 // frame_NNNNN.png left by an earlier, longer run beyond the new last index are removed, so the
 // folder holds exactly this run's frames. Throws FormatError naming `out` when the folder cannot
 // be created, a file cannot be written, or the video writer cannot be opened.
+// Writes one image as a PNG file, atomically (creating its folder when needed). Throws
+// FormatError naming `file` when it cannot be encoded or written.
+void write_png(const std::filesystem::path& file, const RgbImage& image, int png_compression = 6);
+
 void write_frames(const std::filesystem::path& out, std::size_t count, const FrameOutputOptions& options,
                   const std::function<void(std::size_t, RgbImage&)>& render_frame);
 

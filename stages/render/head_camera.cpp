@@ -31,21 +31,29 @@ static Eigen::Matrix3d base_axes(const Eigen::Vector3d& z) {
   return R;
 }
 
-HeadPose head_pose(const ChainDesign& design, const DuctEntryPose& entry, double insertion_mm,
-                   const double* angles_deg) {
+std::vector<LinkPose> link_poses(const ChainDesign& design, const DuctEntryPose& entry, double insertion_mm,
+                                 const double* angles_deg) {
   const std::vector<double>& len = design.links.lengths_mm;
   if (len.empty()) fail("design", "links.lengths_mm", "the chain has no links");
   Eigen::Matrix3d R = base_axes(entry.tangent);
   Eigen::Vector3d p = entry.source_mm - chain_length_mm(design) * entry.tangent + insertion_mm * entry.tangent;
+  std::vector<LinkPose> poses;
+  poses.reserve(len.size());
   for (int j = 1; j <= design.link_count(); ++j) {
     if (j > 1) p += R.col(2) * len[static_cast<std::size_t>(j - 2)];
     const double q = angles_deg[j - 1] * std::numbers::pi / 180.0;
     const Eigen::Vector3d axis =
         joint_axis(design, j) == JointAxis::X ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
     R = R * Eigen::AngleAxisd(q, axis).toRotationMatrix();
+    poses.push_back({p, p + R.col(2) * len[static_cast<std::size_t>(j - 1)], R});
   }
-  p += R.col(2) * len.back();
-  return {p, R};
+  return poses;
+}
+
+HeadPose head_pose(const ChainDesign& design, const DuctEntryPose& entry, double insertion_mm,
+                   const double* angles_deg) {
+  const std::vector<LinkPose> links = link_poses(design, entry, insertion_mm, angles_deg);
+  return {links.back().distal_mm, links.back().axes};
 }
 
 std::vector<Camera> head_cameras(const ChainTrajectory& t, const ChainDesign& design,

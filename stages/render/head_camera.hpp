@@ -42,6 +42,17 @@ struct HeadPose {
 HeadPose head_pose(const ChainDesign& design, const DuctEntryPose& entry, double insertion_mm,
                    const double* angles_deg);
 
+// Every link's pose in LPS mm, base (link 1) first: its axis from the joint at its proximal end
+// to the centre of its distal face, and the rotation whose columns are its x, y, z axes. The last
+// link's distal end and axes are head_pose's.
+struct LinkPose {
+  Eigen::Vector3d proximal_mm;
+  Eigen::Vector3d distal_mm;
+  Eigen::Matrix3d axes;
+};
+std::vector<LinkPose> link_poses(const ChainDesign& design, const DuctEntryPose& entry, double insertion_mm,
+                                 const double* angles_deg);
+
 // One camera per `every`-th sample of the trajectory (the first always, then samples every,
 // 2 every, ...). Throws FormatError(where, field, ...) when the trajectory fails
 // validate_trajectory, its link count differs from the design's, or every < 1.

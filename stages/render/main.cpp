@@ -1,6 +1,10 @@
 // endoproto-render: what the endoscope's head sees, ray-cast from the duct's wall mesh under a
 // headlight, along the centreline or along a simulated trajectory; PNG frames or an MP4 video.
+// With --view overview: the duct seen from outside with its centreline coloured by radius, or the
+// simulated chain at chosen times coloured by contact force; PNG pictures with a colour bar.
 #include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -11,12 +15,16 @@
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/chain_design.hpp"
 #include "formats/error.hpp"
+#include "formats/file_io.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/trajectory_io.hpp"
 #include "stages/common/cli_main.hpp"
 #include "stages/render/camera_path.hpp"
 #include "stages/render/frame_output.hpp"
 #include "stages/render/head_camera.hpp"
+#include "stages/render/overview.hpp"
+#include "stages/render/overview_legend.hpp"
+#include "stages/render/overview_scene.hpp"
 #include "stages/render/renderer.hpp"
 
 namespace {
@@ -60,6 +68,126 @@ class Progress {
   Clock::time_point last_{};
 };
 
+std::string snapshot_file_name(std::size_t index) {
+  char name[48];
+  std::snprintf(name, sizeof name, "snapshot_%03zu.png", index);
+  return name;
+}
+
+struct OverviewFlags {
+  std::string from = "auto";
+  std::vector<double> at_s;
+  double tube_radius_mm = 0.0;
+  std::string range;
+  double wall_opacity = OverviewStyle{}.opacity_grazing;
+};
+
+// "LO,HI" with LO < HI, or an empty optional for "".
+std::optional<std::pair<double, double>> parse_range(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  const std::size_t comma = text.find(',');
+  try {
+    std::size_t n1 = 0, n2 = 0;
+    const std::string a = text.substr(0, comma), b = comma == std::string::npos ? "" : text.substr(comma + 1);
+    const double lo = std::stod(a, &n1), hi = std::stod(b, &n2);
+    if (n1 == a.size() && n2 == b.size() && std::isfinite(lo) && std::isfinite(hi) && lo < hi)
+      return std::make_pair(lo, hi);
+  } catch (const std::exception&) {
+  }
+  throw cli::UsageError("--range: expected LO,HI with LO < HI, e.g. 0,12 (got \"" + text + "\")");
+}
+
+// The overview pictures: the centreline, or the chain at the --at times (side by side in one
+// FILE.png, or one picture per time in a folder).
+int run_overview(const SurfaceMesh& mesh, const Centreline& centreline, const ChainTrajectory* trajectory,
+                 const ChainDesign* design, const std::string& centreline_path, const std::string& trajectory_path,
+                 const OverviewFlags& f, int width, int height, int threads, const std::string& out_path,
+                 bool quiet) {
+  const int strip = legend_strip_width(width);
+  const int view_w = width - strip;
+  if (view_w < 16) throw cli::UsageError("--size: an overview needs at least " + std::to_string(16 + strip) + " pixels of width");
+  // "auto": the side showing the duct at its largest (the thinnest extent of its box along the line of sight).
+  const ViewSide side = f.from == "auto" ? widest_view_side(scene_box(mesh, {})) : *parse_view_side(f.from);
+  OverviewStyle style;
+  const OverviewStyle defaults;
+  style.opacity_grazing = f.wall_opacity;
+  style.opacity_facing = f.wall_opacity * (defaults.opacity_facing / defaults.opacity_grazing);
+  const auto range = parse_range(f.range);
+
+  RgbImage picture;
+  OverviewImage view_image;
+  if (!trajectory) {
+    // Framed on the duct; the tube radius (when automatic) depends on that framing's scale.
+    const OrthoView first = fit_ortho_view(scene_box(mesh, {}), side, view_w, height);
+    const double r = f.tube_radius_mm > 0.0 ? f.tube_radius_mm
+                                            : default_centreline_tube_radius(centreline, first.mm_per_pixel);
+    const std::vector<TubeSegment> tubes = centreline_tubes(centreline, r, centreline_path);
+    if (tubes.empty()) fail(centreline_path, "branches", "the centreline has no segment to draw");
+    const OrthoView view = fit_ortho_view(scene_box(mesh, tubes), side, view_w, height);
+    ColourScale scale;
+    scale.map = ColourMap::Viridis;
+    const auto [lo, hi] = radius_range(centreline);
+    scale.lo = range ? range->first : lo;
+    scale.hi = range ? range->second : (hi > lo ? hi : lo + 1.0);
+    render_overview(mesh, tubes, view, scale, style, view_image, threads, "overview");
+    compose_with_legend(view_image.image, {scale, "radius (mm)", {}}, strip, picture);
+    write_png(out_path, picture);
+    cli::log_event("output", {{"kind", "overview"}, {"path", out_path}});
+    if (!quiet) std::printf("endoproto-render: overview of %dx%d to %s\n", width, height, out_path.c_str());
+    return 0;
+  }
+
+  const DuctEntryPose entry = duct_entry_pose(centreline, centreline_path);
+  validate_trajectory(*trajectory, trajectory_path);
+  std::vector<double> times = f.at_s;
+  if (times.empty()) times.push_back(trajectory->time_s.back());
+  std::vector<std::size_t> samples;
+  for (double t : times) samples.push_back(nearest_sample(*trajectory, t, trajectory_path));
+  // Framed on the duct alone, whatever the times asked for, so that snapshots compare from one
+  // call or several; the part of the chain still behind the entry, outside the duct, may fall
+  // outside the picture.
+  const Eigen::AlignedBox3d box = scene_box(mesh, {});
+  ColourScale scale;
+  scale.map = ColourMap::Plasma;
+  const double fmax = max_contact_force(*trajectory);
+  scale.lo = range ? range->first : 0.0;
+  scale.hi = range ? range->second : (fmax > 0.0 ? fmax : 1.0);
+  // FILE.png: every time in one picture, side by side; a folder: one picture per time.
+  const bool single = file_extension(out_path) == ".png";
+  const int panels = single ? static_cast<int>(samples.size()) : 1;
+  const int panel_w = view_w / panels;
+  if (panel_w < 16) throw cli::UsageError("--size: too narrow for " + std::to_string(panels) + " snapshots side by side");
+  const OrthoView view = fit_ortho_view(box, side, panel_w, height);
+  RgbImage panel_row;
+  panel_row.width = panel_w * panels;
+  panel_row.height = height;
+  Legend legend{scale, "contact force (N)", {}};
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const std::vector<TubeSegment> tubes = chain_tubes(*trajectory, *design, entry, samples[i], trajectory_path);
+    render_overview(mesh, tubes, view, scale, style, view_image, threads, "overview");
+    const int slot = single ? static_cast<int>(i) : 0;
+    if (slot == 0) {
+      panel_row.rgb.assign(3 * static_cast<std::size_t>(panel_row.width) * static_cast<std::size_t>(height), 255);
+      legend.captions.clear();
+    }
+    for (int y = 0; y < height; ++y)
+      std::copy_n(view_image.image.rgb.begin() + 3 * static_cast<std::ptrdiff_t>(y) * panel_w, 3 * panel_w,
+                  panel_row.rgb.begin() + 3 * (static_cast<std::ptrdiff_t>(y) * panel_row.width + slot * panel_w));
+    char caption[64];
+    std::snprintf(caption, sizeof caption, "t = %.3f s", trajectory->time_s[samples[i]]);
+    legend.captions.push_back({slot * panel_w, caption});
+    if (single && i + 1 < samples.size()) continue;
+    compose_with_legend(panel_row, legend, width - panel_row.width, picture);
+    const std::string file = single ? out_path : (std::filesystem::path(out_path) / snapshot_file_name(i)).string();
+    write_png(file, picture);
+    cli::log_event("output", {{"kind", "snapshot"}, {"path", file}});
+  }
+  if (!quiet)
+    std::printf("endoproto-render: %zu chain snapshot(s) of %dx%d to %s\n", samples.size(), width, height,
+                out_path.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -67,7 +195,10 @@ int main(int argc, char** argv) {
       "Virtual endoscope: ray-casts the duct's inner wall as the camera on the endoscope's head "
       "sees it, with a light at the head, flying along the centreline (from its source to the end "
       "of a branch) or following a simulated trajectory. Writes PNG frames into a folder or an "
-      "MPEG-4 video. Points are LPS mm inside endoproto.",
+      "MPEG-4 video. With --view overview: the duct seen from outside, its wall semi-transparent, with "
+      "the centreline as tubes coloured by its radius, or with --trajectory the chain's links at the "
+      "--at times coloured by their contact force, beside a colour bar (PNG). Points are LPS mm inside "
+      "endoproto.",
       "endoproto-render"};
   cli::CommonFlags common;
   cli::add_common_flags(app, common);
@@ -85,11 +216,14 @@ int main(int argc, char** argv) {
                                   "rides on the head link");
   auto* design_opt = app.add_option("--design", design_path,
                                     "Chain design (JSON) of the trajectory: link lengths and joint axes");
-  app.add_option("--out", out_path, "Output: a folder for frame_00000.png ... or a FILE.mp4 video")->required();
+  app.add_option("--out", out_path,
+                 "Output: a folder for frame_00000.png ... or a FILE.mp4 video; an overview: FILE.png (or a "
+                 "folder of one picture per --at time)")
+      ->required();
   app.add_option("--fov", fov, "Horizontal field of view, degrees")
       ->check(CLI::Range(1.0, 170.0))
       ->capture_default_str();
-  app.add_option("--size", size, "Image size WIDTHxHEIGHT, pixels")
+  app.add_option("--size", size, "Image size WIDTHxHEIGHT, pixels (an overview's includes its colour bar strip)")
       ->check(CLI::Validator(check_size, "WxH"))
       ->capture_default_str();
   app.add_option("--light", light, "Light: head = a point light at the camera (the only one)")
@@ -125,12 +259,57 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "Rendering threads (0: one per core)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  std::string view = "endoscope";
+  OverviewFlags ov;
+  app.add_option("--view", view,
+                 "endoscope: frames from the head's camera; overview: one picture of the duct from outside "
+                 "(semi-transparent wall) with the centreline coloured by radius, or with --trajectory the "
+                 "chain at the --at times coloured by contact force, each with a colour bar")
+      ->check(CLI::IsMember({"endoscope", "overview"}))
+      ->capture_default_str();
+  auto* from_opt = app.add_option("--from", ov.from,
+                                  "Overview: where the viewer stands (orthographic view; superior up, or "
+                                  "anterior up from superior/inferior); auto: along the duct's thinnest extent")
+                       ->check(CLI::IsMember({"auto", "anterior", "posterior", "left", "right", "superior", "inferior"}))
+                       ->capture_default_str();
+  auto* at_opt = app.add_option("--at", ov.at_s,
+                                "Overview of a trajectory: times of the snapshots, s, comma-separated or repeated "
+                                "(each the nearest sample, the last after the end); default: the last sample. --out FILE.png: every time in "
+                                "one picture, side by side; --out FOLDER (several times): snapshot_000.png, "
+                                "snapshot_001.png, ... in this order. The framing does not depend on the times")
+                     ->delimiter(',');
+  auto* tube_opt = app.add_option("--tube-radius", ov.tube_radius_mm,
+                                  "Overview: radius of the centreline tubes drawn, mm (0: a fifth of the median "
+                                  "lumen radius, at least 1.5 pixels)")
+                       ->check(CLI::Range(0.0, 1e3))
+                       ->capture_default_str();
+  auto* range_opt = app.add_option("--range", ov.range,
+                                   "Overview: colour scale LO,HI (radius mm, or force N); default: the "
+                                   "centreline's radius range, or 0 to the trajectory's largest link force");
+  auto* opacity_opt = app.add_option("--wall-opacity", ov.wall_opacity,
+                                     "Overview: opacity of the wall at its outline (0 cuts it away); where it "
+                                     "faces the viewer it is a fifth of this")
+                          ->check(CLI::Range(0.0, 1.0))
+                          ->capture_default_str();
   traj_opt->needs(design_opt);
   design_opt->needs(traj_opt);
   for (CLI::Option* o : {step_opt, branch_opt, smooth_opt}) o->excludes(traj_opt);
   every_opt->needs(traj_opt);
 
   return cli::run(app, argc, argv, [&] {
+    const bool overview = view == "overview";
+    for (const char* name : {"--fov", "--step", "--branch", "--smooth", "--every", "--fps", "--light",
+                             "--light-range", "--colour"})
+      if (overview && app.count(name) > 0)
+        throw cli::UsageError(std::string(name) + " is a flag of the endoscope view, not of --view overview");
+    for (CLI::Option* o : {from_opt, at_opt, tube_opt, range_opt, opacity_opt})
+      if (!overview && o->count() > 0) throw cli::UsageError(o->get_name() + " needs --view overview");
+    if (overview && at_opt->count() > 0 && trajectory_path.empty())
+      throw cli::UsageError("--at needs --trajectory");
+    if (overview && file_extension(out_path) != ".png" && (trajectory_path.empty() || ov.at_s.size() <= 1))
+      throw cli::UsageError("--out: an overview picture is a .png file (a folder only for several --at times)");
+    if (overview && !trajectory_path.empty() && tube_opt->count() > 0)
+      throw cli::UsageError("--tube-radius draws the centreline, not a trajectory's chain");
     const Frame frame = *parse_frame(input_frame);
     MeshReadOptions mesh_options;
     mesh_options.file_frame = frame;
@@ -138,6 +317,20 @@ int main(int argc, char** argv) {
     CentrelineReadOptions cl_options;
     cl_options.file_frame = frame;
     const Centreline centreline = read_centreline(centreline_path, cl_options);
+
+    if (overview) {
+      std::smatch m;
+      std::regex_match(size, m, kSizePattern);
+      std::optional<ChainDesign> design;
+      std::optional<ChainTrajectory> trajectory;
+      if (!trajectory_path.empty()) {
+        design = read_chain_design(design_path);
+        trajectory = read_trajectory_csv(trajectory_path);
+      }
+      return run_overview(mesh, centreline, trajectory ? &*trajectory : nullptr, design ? &*design : nullptr,
+                          centreline_path, trajectory_path, ov, std::stoi(m[1]), std::stoi(m[2]), threads, out_path,
+                          common.quiet);
+    }
 
     std::vector<Camera> cameras;
     if (!trajectory_path.empty()) {

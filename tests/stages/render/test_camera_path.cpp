@@ -142,7 +142,9 @@ TEST(CameraPath, TransportUpIsContinuousOverManyFrames) {
   for (std::size_t i = 0; i < ups.size(); ++i) {
     EXPECT_NEAR(ups[i].norm(), 1.0, 1e-12);
     EXPECT_NEAR(ups[i].dot(fwd[i]), 0.0, 1e-12);
-    if (i > 0) ASSERT_LT(angle_deg(ups[i - 1], ups[i]), 1.0);
+    if (i > 0) {
+      ASSERT_LT(angle_deg(ups[i - 1], ups[i]), 1.0);
+    }
   }
 }
 

@@ -128,6 +128,16 @@ TEST(HeadCamera, AgreesWithTheSimulatorsKinematics) {
     // The simulator works in metres: 1e-9 mm is far above its rounding (~1e-13 m).
     EXPECT_LT((h.tip_mm - 1e3 * tip_m).norm(), 1e-9) << "trial " << trial;
     EXPECT_LT((h.axes - data.world_R[static_cast<std::size_t>(n)]).norm(), 1e-12) << "trial " << trial;
+    // Every link, as the overview draws the chain: its joint, its distal face and its axes.
+    const std::vector<LinkPose> links = link_poses(d, entry, insertion, angles.data());
+    ASSERT_EQ(links.size(), static_cast<std::size_t>(n));
+    for (std::size_t j = 1; j <= static_cast<std::size_t>(n); ++j) {
+      const Eigen::Vector3d distal_m =
+          data.world_p[j] + data.world_R[j] * Eigen::Vector3d(0, 0, model.chain.length_m[j]);
+      EXPECT_LT((links[j - 1].proximal_mm - 1e3 * data.world_p[j]).norm(), 1e-9) << "trial " << trial << " link " << j;
+      EXPECT_LT((links[j - 1].distal_mm - 1e3 * distal_m).norm(), 1e-9) << "trial " << trial << " link " << j;
+      EXPECT_LT((links[j - 1].axes - data.world_R[j]).norm(), 1e-12) << "trial " << trial << " link " << j;
+    }
   }
 #endif
 }

@@ -1,0 +1,211 @@
+// endoproto-render --view overview as the pipeline calls it: the centreline picture of a phantom
+// (its tubes where the analytic projection puts them, the colour bar's ends the scale's), chain
+// snapshots of a trajectory (one file, or a folder for several times), and the refused flag
+// combinations (exit 2) and failures (exit 1, one line, no picture).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "formats/centreline_io/centreline_io.hpp"
+#include "formats/chain_design.hpp"
+#include "formats/mesh_io/mesh_io.hpp"
+#include "formats/trajectory_io.hpp"
+#include "render_test_support.hpp"
+#include "stages/render/overview.hpp"
+#include "stages/render/overview_legend.hpp"
+#include "stages/render/overview_scene.hpp"
+
+using namespace endoproto;
+using namespace endoproto::render;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Outcome {
+  int code = -1;
+  std::string err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+class Scratch {
+ public:
+  Scratch() {
+    path_ = fs::temp_directory_path() / ("render-cli-" + std::to_string(::getpid()) + "-" +
+                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~Scratch() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+  Outcome run(const std::string& args) const {
+    const std::string err = *this / "stderr.txt";
+    const std::string cmd = (fs::path(ENDOPROTO_BIN_DIR) / "endoproto-render").string() + " " + args +
+                            " > " + (*this / "stdout.txt") + " 2> " + err;
+    const int status = std::system(cmd.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(err)};
+  }
+
+ private:
+  fs::path path_;
+};
+
+// A straight duct along +z and its centreline, radius tapering from 4 to 6 mm over 60 mm.
+struct Phantom {
+  render::testing::Tube duct;
+  Phantom() {
+    duct.radius = 6.0;
+    duct.length = 60.0;
+    duct.offset = Eigen::Vector3d(-140.0, 20.0, 10.0);
+  }
+  Centreline centreline() const {
+    Centreline c;
+    CentrelineBranch b;
+    for (int i = 0; i <= 60; ++i) {
+      CentrelinePoint p;
+      p.position_mm = duct.offset + Eigen::Vector3d(0, 0, i);
+      p.radius_mm = 4.0 + 2.0 * i / 60.0;
+      p.arc_mm = i;
+      p.tangent = Eigen::Vector3d::UnitZ();
+      b.points.push_back(p);
+    }
+    b.start_node = 0;
+    b.end_node = 1;
+    c.branches.push_back(b);
+    CentrelineNode s, e;
+    s.kind = NodeKind::Source;
+    s.position_mm = b.points.front().position_mm;
+    e.kind = NodeKind::End;
+    e.position_mm = b.points.back().position_mm;
+    c.nodes = {s, e};
+    return c;
+  }
+  void write(const Scratch& dir) const {
+    write_mesh(dir / "duct.vtp", duct.mesh());
+    write_centreline(dir / "cl.vtp", centreline());
+  }
+};
+
+cv::Vec3b pixel(const cv::Mat& bgr, int x, int y) { return bgr.at<cv::Vec3b>(y, x); }
+
+TEST(RenderCli, OverviewShowsTheCentrelineWhereItsProjectionFallsWithAColourBar) {
+  const Scratch dir;
+  const Phantom ph;
+  ph.write(dir);
+  const Outcome r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "cl.vtp") +
+                        " --view overview --from anterior --size 480x360 --wall-opacity 0 --out " +
+                        (dir / "overview.png") + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const cv::Mat img = cv::imread(dir / "overview.png", cv::IMREAD_COLOR);
+  ASSERT_EQ(img.cols, 480);
+  ASSERT_EQ(img.rows, 360);
+  // The program's framing, from the same inputs as it reads them.
+  const SurfaceMesh mesh = read_mesh(dir / "duct.vtp");
+  const Centreline cl = read_centreline(dir / "cl.vtp");
+  const int view_w = 480 - legend_strip_width(480);
+  const OrthoView first = fit_ortho_view(scene_box(mesh, {}), ViewSide::Anterior, view_w, 360);
+  const std::vector<TubeSegment> tubes =
+      centreline_tubes(cl, default_centreline_tube_radius(cl, first.mm_per_pixel));
+  const OrthoView v = fit_ortho_view(scene_box(mesh, tubes), ViewSide::Anterior, view_w, 360);
+  const ColourScale scale{ColourMap::Viridis, 4.0, 6.0};
+  for (int i = 3; i <= 57; i += 6) {
+    const Eigen::Vector2d p = v.project(ph.duct.offset + Eigen::Vector3d(0, 0, i));
+    const auto want = scale_colour(scale, 4.0 + 2.0 * i / 60.0);
+    const cv::Vec3b got = pixel(img, static_cast<int>(p.x()), static_cast<int>(p.y()));
+    // BGR on file; the wall cut away, the axis faces the viewer: the scale's colour.
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(got[2 - c], want[static_cast<std::size_t>(c)], 3.0) << "z + " << i;
+  }
+  // Superior is up: the +z end is higher in the picture.
+  EXPECT_LT(v.project(ph.duct.offset + Eigen::Vector3d(0, 0, 60)).y(), v.project(ph.duct.offset).y());
+  // The colour bar: its top row the scale's top colour, its bottom row the bottom colour.
+  const int strip = legend_strip_width(480);
+  const int bar_x = view_w + std::max(6, strip / 8) + std::max(8, strip / 5) / 2;
+  const int y0 = static_cast<int>(0.12 * 360), y1 = static_cast<int>(0.88 * 360) - 1;
+  for (auto [y, value] : {std::pair{y0, 6.0}, std::pair{y1, 4.0}}) {
+    const auto want = scale_colour(scale, value);
+    const cv::Vec3b got = pixel(img, bar_x, y);
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(got[2 - c], want[static_cast<std::size_t>(c)]) << "bar row " << y;
+  }
+}
+
+TEST(RenderCli, ChainSnapshotsAtTheRequestedTimes) {
+  const Scratch dir;
+  const Phantom ph;
+  ph.write(dir);
+  ChainDesign d;
+  d.links.lengths_mm = {8, 8, 8};
+  write_chain_design(dir / "design.json", d);
+  ChainTrajectory t;
+  t.links = 3;
+  const double a0[3] = {0, 0, 0}, f0[3] = {0, 0, 0}, a1[3] = {0, 10, 0}, f1[3] = {0.1, 0.0, 0.3};
+  t.append(0.0, 0.0, a0, f0);
+  t.append(0.5, 20.0, a0, f0);
+  t.append(1.0, 40.0, a1, f1);
+  write_trajectory_csv(dir / "traj.csv", t);
+  const std::string common = "--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "cl.vtp") +
+                             " --trajectory " + (dir / "traj.csv") + " --design " + (dir / "design.json") +
+                             " --view overview --size 320x240 --quiet";
+  Outcome r = dir.run(common + " --at 0.5,1 --out " + (dir / "snaps"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const cv::Mat s0 = cv::imread(dir / "snaps/snapshot_000.png"), s1 = cv::imread(dir / "snaps/snapshot_001.png");
+  ASSERT_FALSE(s0.empty());
+  ASSERT_FALSE(s1.empty());
+  EXPECT_EQ(s0.cols, 320);
+  EXPECT_GT(cv::norm(s0, s1, cv::NORM_L1), 0.0);
+  r = dir.run(common + " --at 1 --out " + (dir / "one.png"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const cv::Mat one = cv::imread(dir / "one.png");
+  ASSERT_FALSE(one.empty());
+  EXPECT_EQ(cv::norm(one, s1, cv::NORM_L1), 0.0);  // the same sample, the same framing from another call
+  // Several times into one file: side by side in one picture of the size asked for.
+  r = dir.run(common + " --at 0,0.5,1 --out " + (dir / "strip.png"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const cv::Mat strip = cv::imread(dir / "strip.png");
+  EXPECT_EQ(strip.cols, 320);
+  EXPECT_EQ(strip.rows, 240);
+  // A time after the end shows the final state; one before the start is refused: exit 1, one
+  // line naming the trajectory, no picture.
+  r = dir.run(common + " --at 5 --out " + (dir / "late.png"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(cv::norm(cv::imread(dir / "late.png"), s1, cv::NORM_L1), 0.0);
+  r = dir.run(common + " --at -1 --out " + (dir / "early.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("traj.csv"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "early.png"));
+}
+
+TEST(RenderCli, RefusesFlagsOfTheOtherView) {
+  const Scratch dir;
+  const Phantom ph;
+  ph.write(dir);
+  const std::string base = "--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "cl.vtp");
+  EXPECT_EQ(dir.run(base + " --view overview --fov 60 --out " + (dir / "a.png")).code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --at 1 --out " + (dir / "a.png")).code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --out " + (dir / "a.mp4")).code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --from front --out " + (dir / "a.png")).code, 2);
+  EXPECT_EQ(dir.run(base + " --from left --out " + (dir / "frames")).code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --range 3,1 --out " + (dir / "a.png")).code, 2);
+  EXPECT_FALSE(fs::exists(dir / "a.png"));
+  EXPECT_FALSE(fs::exists(dir / "frames"));
+}
+
+}  // namespace
