@@ -1,12 +1,13 @@
 # The endoproto pipeline: every artefact of a case is a target under out/<case>/, rebuilt only
-# when an executable it uses or a parameter that affects it changes.
+# when an executable or script it uses, an input, or a parameter that affects it changes.
 #
 #   make -C pipeline CASE=s-tube            all artefacts of samples/cases/s-tube.mk
 #   make -C pipeline CASE=aorta -j2         the real MR angiogram case
 #   make -C pipeline CASE=s-tube clean
+#   make -C pipeline CASE=s-tube list       the artefacts, one per line
 #
 # A case file (samples/cases/<case>.mk, or CASE_FILE=path) sets the variables documented in
-# samples/cases/README.md.
+# samples/cases/README.md; any of them can also be given on the command line.
 
 CASE ?= s-tube
 TOP := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))/..)
@@ -14,56 +15,232 @@ CASE_FILE ?= $(TOP)/samples/cases/$(CASE).mk
 BIN ?= $(TOP)/build/bin
 OUT ?= $(TOP)/out/$(CASE)
 SHARED_DATA ?= $(abspath $(TOP)/../shared/data)
+PYTHON ?= /usr/bin/python3
 
 ifeq ($(wildcard $(CASE_FILE)),)
 $(error no case file $(CASE_FILE): choose CASE among $(basename $(notdir $(wildcard $(TOP)/samples/cases/*.mk))))
 endif
 include $(CASE_FILE)
 
+# Defaults of the case variables (samples/cases/README.md).
+DEVOXELISE_ARGS ?=
+CENTRELINE_ARGS ?=
+SLICE_POINTS ?= source;arc:0.5
+DESIGN ?= $(TOP)/samples/designs/default.json
+CONTROLLERS ?= passive follow agents
+SIM_ARGS ?= --duration 10
+LEVELS ?= 1 2 3
+OPT_TARGET ?= --target-branch 0
+GA_ARGS ?= --population 40 --generations 30 --seed 1
+# A level's own settings replace GA_ARGS (the optimiser takes each option once).
+GA_ARGS_1 ?= $(GA_ARGS)
+GA_ARGS_2 ?= $(GA_ARGS)
+GA_ARGS_3 ?= $(GA_ARGS)
+OPT_CONTROLLER ?= follow
+ENDOSCOPE_EVERY ?= 100
+ENDOSCOPE_ARGS ?= --size 320x240 --fov 100
+OVERVIEW ?= yes
+OVERVIEW_ARGS ?= --from auto --size 720x640
+SNAPSHOTS ?= yes
+SNAPSHOT_TIMES ?= 2,4,6,8,10
+SNAPSHOT_ARGS ?= --from auto --size 1200x480
+
 # A failed recipe must not leave a target that a later make would take as up to date.
 .DELETE_ON_ERROR:
+# A program writing several files is the rule of one of them, its report; the others follow it
+# through an empty recipe, and the recipe makes them no older than it ($(FOLLOW)), so that
+# make -n and -q, which take a remade file as changed, agree with a real run. (Grouped targets
+# would do for a real run, but GNU make 4.3 does not carry them to their dependents under -n.)
+FOLLOW := touch -c
 SHELL := /bin/bash
 .SHELLFLAGS := -eu -o pipefail -c
 
 PHANTOM := $(BIN)/endoproto-phantom
 CONVERT := $(BIN)/endoproto-convert
+DEVOXELISE := $(BIN)/endoproto-devoxelise
+CENTRELINE := $(BIN)/endoproto-centreline
+SIMULATE := $(BIN)/endoproto-simulate
+OPTIMISE := $(BIN)/endoproto-optimise
+RENDER := $(BIN)/endoproto-render
+SLICES := $(BIN)/endoproto-slices
+PLOT_JOINTS := $(TOP)/scripts/plot-joints
+PLOT_CONVERGENCE := $(TOP)/scripts/plot-convergence
+MAKE_REPORT := $(TOP)/scripts/make-report
+# timed FILE CMD...: runs CMD and records its wall time in FILE (timings/<stage>.s).
+TIMED := $(TOP)/pipeline/timed
+T := $(OUT)/timings
 
 # Parameter stamps: params/<name> holds the parameter text and is rewritten only when it
-# changes, so a target that depends on it reruns exactly when its parameters change.
+# changes, so a target that depends on it reruns exactly when its parameters change. Under
+# make -n or -q nothing is written: a changed parameter then stands for params/<name>.changed,
+# which never exists, so the dry run shows what would rerun and leaves the stamps as they were.
 $(shell mkdir -p $(OUT)/params)
+DRY_RUN := $(if $(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS))),yes)
 define stamp
-$(shell f='$(OUT)/params/$(1)'; v='$(strip $(2))'; [ -f "$$f" ] && [ "$$(cat "$$f")" = "$$v" ] || printf '%s\n' "$$v" > "$$f")$(OUT)/params/$(1)
+$(shell f='$(OUT)/params/$(1)'; v='$(subst ','\'',$(strip $(2)))'; if [ -f "$$f" ] && [ "$$(cat "$$f")" = "$$v" ]; then printf '%s' "$$f"; elif [ -n '$(DRY_RUN)' ]; then printf '%s' "$$f.changed"; else printf '%s\n' "$$v" > "$$f"; printf '%s' "$$f"; fi)
 endef
+$(OUT)/params/%.changed: ;
 
 VOLUME := $(OUT)/volume.mha
+MASK := $(OUT)/mask.nrrd
+MESH := $(OUT)/mesh.vtp
+GRID := $(OUT)/grid.nrrd
+CL := $(OUT)/centreline.vtp
+PICS := $(OUT)/pictures
 ALL := $(VOLUME) $(OUT)/volume.nrrd $(OUT)/volume.nii.gz
 
 # The first rule is the default goal; its prerequisites are filled in at the end of the file.
-.PHONY: default all clean
+.PHONY: default all clean list
 default: all
 
+# ---- Volume ----------------------------------------------------------------------------------
 ifeq ($(CASE_KIND),phantom)
 ALL += $(OUT)/truth.vtp $(OUT)/truth.csv $(OUT)/truth.mrk.json
-$(VOLUME) $(OUT)/truth.vtp $(OUT)/truth.csv &: $(PHANTOM) $(call stamp,phantom,$(PHANTOM_ARGS))
-	$(PHANTOM) $(PHANTOM_ARGS) --out $(VOLUME) --truth $(OUT)/truth
+$(OUT)/truth.vtp $(OUT)/truth.csv: $(VOLUME) ;
+$(VOLUME): $(PHANTOM) $(call stamp,phantom,$(PHANTOM_ARGS))
+	$(TIMED) $(T)/phantom.s $(PHANTOM) $(PHANTOM_ARGS) --out $(VOLUME) --truth $(OUT)/truth
+	$(FOLLOW) $(OUT)/truth.vtp $(OUT)/truth.csv
 
 $(OUT)/truth.mrk.json: $(OUT)/truth.vtp $(CONVERT)
-	$(CONVERT) $< $@
+	$(CONVERT) --quiet $< $@
 else ifeq ($(CASE_KIND),scan)
 INPUT_PATH := $(INPUT)
 ifeq ($(wildcard $(INPUT_PATH)),)
 $(error case $(CASE): input $(INPUT_PATH) is missing; put the scan there or set INPUT=path)
 endif
 $(VOLUME): $(INPUT_PATH) $(CONVERT)
-	$(CONVERT) $(INPUT_PATH) $@
+	$(TIMED) $(T)/convert.s $(CONVERT) --quiet $(INPUT_PATH) $@
 else
 $(error case $(CASE): CASE_KIND must be phantom or scan)
 endif
 
 $(OUT)/volume.nrrd $(OUT)/volume.nii.gz: $(OUT)/volume.%: $(VOLUME) $(CONVERT)
-	$(CONVERT) $< $@
+	$(CONVERT) --quiet $< $@
 
-all: $(ALL)
+# ---- Devoxelise: mask, mesh, distance grid ---------------------------------------------------
+ALL += $(MASK) $(MESH) $(GRID) $(OUT)/devoxelise-report.json
+$(MASK) $(MESH) $(GRID): $(OUT)/devoxelise-report.json ;
+$(OUT)/devoxelise-report.json: $(VOLUME) $(DEVOXELISE) \
+    $(call stamp,devoxelise,$(DEVOXELISE_ARGS))
+	$(TIMED) $(T)/devoxelise.s $(DEVOXELISE) $(VOLUME) $(DEVOXELISE_ARGS) --quiet --mask $(MASK) \
+	  --mesh $(MESH) --grid $(GRID) --report $(OUT)/devoxelise-report.json
+	$(FOLLOW) $(MASK) $(MESH) $(GRID)
+
+# ---- Centreline -----------------------------------------------------------------------------
+ALL += $(CL) $(OUT)/centreline-report.json
+$(CL): $(OUT)/centreline-report.json ;
+$(OUT)/centreline-report.json: $(GRID) $(MESH) $(CENTRELINE) $(call stamp,centreline,$(CENTRELINE_ARGS))
+	$(TIMED) $(T)/centreline.s $(CENTRELINE) $(GRID) --mesh $(MESH) $(CENTRELINE_ARGS) --out $(CL) \
+	  --report $(OUT)/centreline-report.json > /dev/null
+	$(FOLLOW) $(CL)
+
+# ---- Simulations of the default design, one per controller -----------------------------------
+SIM_STAMP := $(call stamp,simulate,$(SIM_ARGS))
+SIMS := $(foreach c,$(CONTROLLERS),$(OUT)/sim/$(c).csv $(OUT)/sim/$(c).json)
+ALL += $(SIMS)
+$(OUT)/sim/%.csv: $(OUT)/sim/%.json ;
+$(OUT)/sim/%.json: $(GRID) $(CL) $(DESIGN) $(SIMULATE) $(SIM_STAMP)
+	@mkdir -p $(@D)
+	$(TIMED) $(T)/simulate-$*.s $(SIMULATE) --quiet --grid $(GRID) --centreline $(CL) --design $(DESIGN) \
+	  --controller $* $(SIM_ARGS) --out $(OUT)/sim/$*.csv --report $(OUT)/sim/$*.json
+	$(FOLLOW) $(OUT)/sim/$*.csv
+
+# ---- Optimisation levels ----------------------------------------------------------------------
+# Level 1 is geometric (the centreline only); a later level starts from the population of the one
+# before it and scores designs through the simulator: level 2 without contact, level 3 in the
+# distance grid.
+ifneq ($(strip $(LEVELS)),)
+LAST_LEVEL := $(lastword $(LEVELS))
+define level_rule
+OPT_OUTPUTS_$(1) := $(OUT)/opt/level$(1).json $(OUT)/opt/level$(1)-history.csv \
+  $(OUT)/opt/level$(1)-population.json $(OUT)/opt/level$(1)-report.json
+OPT_INPUTS_$(1) := $(if $(2),--init $(OUT)/opt/level$(2)-population.json) $(if $(filter 3,$(1)),--grid $(GRID))
+ALL += $$(OPT_OUTPUTS_$(1))
+$(OUT)/opt/level$(1).json $(OUT)/opt/level$(1)-history.csv $(OUT)/opt/level$(1)-population.json: \
+    $(OUT)/opt/level$(1)-report.json ;
+$(OUT)/opt/level$(1)-report.json: $(CL) $(if $(2),$(OUT)/opt/level$(2)-population.json) \
+    $(if $(filter 3,$(1)),$(GRID)) $(OPTIMISE) \
+    $(call stamp,optimise-$(1),$(OPT_TARGET) $(GA_ARGS_$(1)))
+	@mkdir -p $(OUT)/opt
+	$(TIMED) $(T)/optimise-$(1).s $(OPTIMISE) --level $(1) --centreline $(CL) $$(OPT_INPUTS_$(1)) $(OPT_TARGET) \
+	  $(GA_ARGS_$(1)) --out $(OUT)/opt/level$(1).json --history $(OUT)/opt/level$(1)-history.csv \
+	  --population-out $(OUT)/opt/level$(1)-population.json --report $(OUT)/opt/level$(1)-report.json > /dev/null
+	$(FOLLOW) $(OUT)/opt/level$(1).json $(OUT)/opt/level$(1)-history.csv $(OUT)/opt/level$(1)-population.json
+
+ALL += $(PICS)/convergence-$(1).png
+$(PICS)/convergence-$(1).png: $(OUT)/opt/level$(1)-history.csv $(PLOT_CONVERGENCE)
+	@mkdir -p $$(@D)
+	$(PYTHON) $(PLOT_CONVERGENCE) $$< --out $$@ --title "level $(1) genetic optimisation, case $(CASE)" > /dev/null
+endef
+PREV_LEVEL :=
+$(foreach l,$(LEVELS),$(eval $(call level_rule,$(l),$(PREV_LEVEL)))$(eval PREV_LEVEL := $(l)))
+
+# The optimised design, simulated with OPT_CONTROLLER.
+OPT_DESIGN := $(OUT)/opt/level$(LAST_LEVEL).json
+ALL += $(OUT)/sim/optimised.csv $(OUT)/sim/optimised.json $(PICS)/joints-optimised.png
+$(OUT)/sim/optimised.csv: $(OUT)/sim/optimised.json ;
+$(OUT)/sim/optimised.json: $(GRID) $(CL) $(OPT_DESIGN) $(SIMULATE) $(SIM_STAMP) \
+    $(call stamp,optimised-controller,$(OPT_CONTROLLER))
+	@mkdir -p $(@D)
+	$(TIMED) $(T)/simulate-optimised.s $(SIMULATE) --quiet --grid $(GRID) --centreline $(CL) \
+	  --design $(OPT_DESIGN) --controller $(OPT_CONTROLLER) $(SIM_ARGS) --out $(OUT)/sim/optimised.csv \
+	  --report $(OUT)/sim/optimised.json
+	$(FOLLOW) $(OUT)/sim/optimised.csv
+endif
+
+# ---- Pictures ---------------------------------------------------------------------------------
+ALL += $(PICS)/slices/slices.json
+$(PICS)/slices/slices.json: $(VOLUME) $(MASK) $(CL) $(SLICES) $(call stamp,slices,$(SLICE_POINTS))
+	$(TIMED) $(T)/slices.s $(SLICES) --quiet $(VOLUME) --mask $(MASK) --centreline $(CL) \
+	  --points '$(SLICE_POINTS)' --out $(@D)
+
+# Joint-angle responses (scripts/plot-joints).
+ALL += $(foreach c,$(CONTROLLERS),$(PICS)/joints-$(c).png)
+$(PICS)/joints-%.png: $(OUT)/sim/%.csv $(PLOT_JOINTS)
+	@mkdir -p $(@D)
+	$(PYTHON) $(PLOT_JOINTS) $< $@
+
+# What the endoscope's head camera sees along each simulation: PNG frames in a folder, listed
+# in <folder>.txt once all are written.
+ENDOSCOPE_STAMP := $(call stamp,endoscope,$(ENDOSCOPE_EVERY) $(ENDOSCOPE_ARGS))
+ALL += $(foreach c,$(CONTROLLERS),$(PICS)/endoscope-$(c).txt)
+$(PICS)/endoscope-%.txt: $(OUT)/sim/%.csv $(MESH) $(CL) $(DESIGN) $(RENDER) $(ENDOSCOPE_STAMP)
+	@mkdir -p $(@D)
+	$(TIMED) $(T)/endoscope-$*.s $(RENDER) --quiet --mesh $(MESH) --centreline $(CL) --trajectory $< \
+	  --design $(DESIGN) --every $(ENDOSCOPE_EVERY) $(ENDOSCOPE_ARGS) --out $(PICS)/endoscope-$*
+	cd $(PICS) && ls endoscope-$*/frame_*.png > $@
+
+# The duct from outside with its centreline coloured by radius (endoproto-render --view overview).
+ifeq ($(OVERVIEW),yes)
+ALL += $(PICS)/overview.png
+$(PICS)/overview.png: $(MESH) $(CL) $(RENDER) $(call stamp,overview,$(OVERVIEW_ARGS))
+	@mkdir -p $(@D)
+	$(TIMED) $(T)/overview.s $(RENDER) --quiet --view overview --mesh $(MESH) --centreline $(CL) $(OVERVIEW_ARGS) \
+	  --out $@
+endif
+
+# The chain in the duct at SNAPSHOT_TIMES side by side, links coloured by contact force, for
+# each simulation (endoproto-render --view overview --trajectory).
+ifeq ($(SNAPSHOTS),yes)
+SNAPSHOT_STAMP := $(call stamp,snapshots,$(SNAPSHOT_TIMES) $(SNAPSHOT_ARGS))
+ALL += $(foreach c,$(CONTROLLERS),$(PICS)/snapshots-$(c).png)
+$(PICS)/snapshots-%.png: $(OUT)/sim/%.csv $(MESH) $(CL) $(DESIGN) $(RENDER) $(SNAPSHOT_STAMP)
+	@mkdir -p $(@D)
+	$(TIMED) $(T)/snapshots-$*.s $(RENDER) --quiet --view overview --mesh $(MESH) --centreline $(CL) \
+	  --trajectory $< --design $(DESIGN) --at $(SNAPSHOT_TIMES) $(SNAPSHOT_ARGS) --out $@
+endif
+
+# ---- The report -------------------------------------------------------------------------------
+REPORT := $(OUT)/report.html
+$(REPORT): $(ALL) $(MAKE_REPORT) $(CASE_FILE) \
+    $(call stamp,report,$(CONTROLLERS) | $(LEVELS) | $(OPT_CONTROLLER) | $(DESIGN))
+	$(PYTHON) $(MAKE_REPORT) --case $(CASE) --case-file $(CASE_FILE) --out $(OUT) --design $(DESIGN) \
+	  --controllers '$(CONTROLLERS)' --levels '$(LEVELS)' --opt-controller $(OPT_CONTROLLER)
+
+all: $(ALL) $(REPORT)
+
+list:
+	@printf '%s\n' $(ALL) $(REPORT)
 
 clean:
 	rm -rf $(OUT)

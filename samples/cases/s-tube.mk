@@ -1,3 +1,19 @@
-# The default sample: a smooth S-shaped duct, 0.5 mm voxels, MRI-like noise and bias.
+# The default sample: a smooth S-shaped duct, 0.5 mm voxels, MRI-like noise and bias. A short
+# chain, a 4 s push and small GA budgets keep the whole case to a few minutes on two cores.
 CASE_KIND := phantom
 PHANTOM_ARGS := --shape s-tube --size 96,96,128 --spacing 0.5 --radius 4 --noise 30 --bias 0.1 --seed 1
+SLICE_POINTS := arc:0.15;arc:0.5
+# 10 links of 5 mm: the 72 mm duct holds the chain (the default design is 186 mm long).
+DESIGN := $(TOP)/samples/designs/short-10-links.json
+CONTROLLERS := passive follow
+# Light 5 mm links: the semi-implicit integrator takes 10 times the explicit stable step.
+SIM_ARGS := --duration 4 --insertion-speed 8 --integrator semi-implicit --dt 2e-4
+ENDOSCOPE_EVERY := 50
+LEVELS := 1
+# The inspection target: the duct axis 45 mm from the source, between the two bends, so that the
+# optimised chain still fits in the duct for its simulation.
+OPT_TARGET := --target 6.8,0,6.1
+GA_ARGS := --population 16 --generations 8 --seed 1
+OVERVIEW := yes
+SNAPSHOTS := yes
+SNAPSHOT_TIMES := 1,2,3,4
