@@ -50,7 +50,8 @@ void ImageGeometry::validate(std::string_view where, const ReadLimits& limits) c
   if (!voxel_count_within(size[0], size[1], size[2], limits.max_voxels))
     fail(where, "size",
          std::to_string(size[0]) + " x " + std::to_string(size[1]) + " x " + std::to_string(size[2]) +
-             " voxels exceeds the limit of " + std::to_string(limits.max_voxels) + " voxels");
+             " voxels exceeds the limit of " + std::to_string(limits.max_voxels) + " voxels" +
+             (limits.max_voxels_origin.empty() ? std::string() : " (" + limits.max_voxels_origin + ")"));
   for (int a = 0; a < 3; ++a) {
     if (!std::isfinite(spacing_mm[a]) || spacing_mm[a] <= 0.0)
       fail(where, "spacing", "axis " + std::to_string(a) + " spacing " + std::to_string(spacing_mm[a]) +

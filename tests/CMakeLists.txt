@@ -54,3 +54,32 @@ foreach(t ${ENDOPROTO_PEER_TESTS})
            --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --data ${ENDOPROTO_SHARED_DATA_DIR}
            --work ${CMAKE_BINARY_DIR}/tests/peer-work/${name})
 endforeach()
+
+# Hardening: tests/hardening/test_*.cpp run the programs under injected faults (unwritable
+# folder, full disk, SIGKILL), memory limits and twice for determinism; a program this build
+# leaves out (ENDOPROTO_STAGES) is skipped.
+file(GLOB ENDOPROTO_HARDENING_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hardening/test_*.cpp)
+foreach(t ${ENDOPROTO_HARDENING_TESTS})
+  endoproto_gtest(${t} endoproto_cli nlohmann_json::nlohmann_json ZLIB::ZLIB)
+endforeach()
+
+# Pipeline: the Makefile's dependency graph on the sample case (a real run, then make -q/-n), and
+# its report opened in headless Chromium (skipped when Chromium is absent). They need every
+# program, so a build of some stages only (ENDOPROTO_STAGES) leaves them out.
+set(ENDOPROTO_PIPELINE_PROGRAMS endoproto-phantom endoproto-convert endoproto-devoxelise endoproto-centreline
+    endoproto-simulate endoproto-optimise endoproto-render endoproto-slices)
+set(ENDOPROTO_HAVE_PIPELINE ON)
+foreach(p ${ENDOPROTO_PIPELINE_PROGRAMS})
+  if(NOT TARGET ${p})
+    set(ENDOPROTO_HAVE_PIPELINE OFF)
+  endif()
+endforeach()
+if(ENDOPROTO_HAVE_PIPELINE)
+  set(work ${CMAKE_BINARY_DIR}/tests/pipeline-work)
+  add_test(NAME pipeline.make COMMAND ${ENDOPROTO_PEER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_pipeline_make.py
+           --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --work ${work})
+  set_tests_properties(pipeline.make PROPERTIES FIXTURES_SETUP pipeline_report RUN_SERIAL ON TIMEOUT 900)
+  add_test(NAME pipeline.report_chromium COMMAND ${ENDOPROTO_PEER_PYTHON}
+           ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_report_chromium.py --work ${work})
+  set_tests_properties(pipeline.report_chromium PROPERTIES FIXTURES_REQUIRED pipeline_report SKIP_RETURN_CODE 77)
+endif()

@@ -76,7 +76,16 @@ void add_memory_limit_flag(CLI::App& app) {
              std::to_string(int(m.base_mb)) + " MiB + " + std::to_string(int(m.bytes_per_voxel)) + " bytes per " +
              m.per)
       ->envname(kEnv)
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Validator(
+          [](std::string& text) {
+            char* end = nullptr;
+            const long long v = std::strtoll(text.c_str(), &end, 10);
+            return end != text.c_str() && *end == '\0' && v > 0
+                       ? std::string()
+                       : "expected a whole number of MiB above 0 (" + std::string(kEnv) + " or the flag), got '" +
+                             text + "'";
+          },
+          "MiB"));
 }
 
 }  // namespace endoproto::cli

@@ -184,7 +184,9 @@ inline Outcome run_target(const std::string& target, std::string_view bytes) {
     throw;
   } catch (const FormatError& e) {
     const std::string message = e.what();
-    if (message.find("fuzz-round-trip") != std::string::npos || e.where() == "fuzz")
+    // Judged by where the error was raised, not by its text: a parse error quotes the input,
+    // which may hold any word (libFuzzer learns this file's strings and inserts them).
+    if (e.where() == "fuzz-round-trip" || e.where() == "fuzz")
       throw ContractBroken("reader returned an invalid result: " + message);
     // Readers name the file (or the folder of a folder reader, or a file in it).
     const std::string name = named.string();
