@@ -9,11 +9,20 @@
 
 namespace endoproto {
 
+// The encodings are called directly, not through read_volume/write_volume: those also reach the
+// DICOM (GDCM) and slice-stack (OpenCV) readers, and a program that links them loads about a
+// hundred shared libraries and GDCM's dictionary at start-up (over 100 ms of a centreline run).
+// A signed distance in mm has no DICOM or PNG-slice form.
 DistanceGrid read_distance_grid(const std::filesystem::path& path, const ReadLimits& limits) {
-  VolumeReadOptions options;
-  options.limits = limits;
-  Volume volume = read_volume(path, options);
   const std::string where = path.string();
+  const std::string ext = file_extension(path);
+  Volume volume;
+  if (ext == ".mha" || ext == ".mhd") volume = read_metaimage(path, limits);
+  else if (ext == ".nrrd" || ext == ".nhdr") volume = read_nrrd(path, limits);
+  else if (ext == ".nii" || ext == ".nii.gz" || ext == ".hdr") volume = read_nifti(path, limits);
+  else
+    fail(where, "extension",
+         "'" + ext + "' is not a distance grid encoding endoproto reads (.mha .mhd .nrrd .nhdr .nii .nii.gz .hdr)");
   validate_volume(volume, where);
   DistanceGrid grid;
   grid.geometry = volume.geometry;
@@ -35,9 +44,8 @@ void write_distance_grid(const std::filesystem::path& path, const DistanceGrid& 
   Volume volume;
   volume.geometry = grid.geometry;
   volume.voxels = grid.distance_mm;
-  VolumeWriteOptions options;
-  options.compress = compress;
-  write_volume(path, volume, options);
+  if (ext == ".mha" || ext == ".mhd") write_metaimage(path, volume, compress);
+  else write_nrrd(path, volume, compress);
 }
 
 }  // namespace endoproto

@@ -10,8 +10,10 @@
 
 namespace endoproto {
 
-// Reads any file read_volume reads; integer voxel types are converted to float32 (a grid written
-// by another tool in uint8/int16 mm steps is still a valid, if coarse, distance field). Throws
+// Reads the file encodings read_volume reads (.mha .mhd .nrrd .nhdr .nii .nii.gz .hdr; not its
+// DICOM folders and slice stacks, whose GDCM and OpenCV readers a grid reader should not load);
+// integer voxel types are converted to float32 (a grid written by another tool in uint8/int16 mm
+// steps is still a valid, if coarse, distance field). Throws
 // FormatError naming the file and field, including non-finite voxels with their index:
 // "grid.nrrd: voxels: NaN at (12, 4, 7)".
 DistanceGrid read_distance_grid(const std::filesystem::path& path,

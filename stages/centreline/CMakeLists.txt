@@ -14,7 +14,7 @@ target_link_libraries(endoproto_centreline
   PUBLIC endoproto_formats
   PRIVATE pcl_common pcl_kdtree Threads::Threads)
 
-add_executable(endoproto-centreline main.cpp)
+add_executable(endoproto-centreline main.cpp large_pages.cpp)
 target_link_libraries(endoproto-centreline PRIVATE endoproto_centreline endoproto_cli nlohmann_json::nlohmann_json)
 
 add_executable(endoproto-compare-centrelines compare_main.cpp)

@@ -36,11 +36,63 @@ double exit_distance_from_box(const ImageGeometry& g, const Eigen::Vector3d& p, 
   return std::isfinite(s) ? std::max(0.0, s) : -1.0;
 }
 
+namespace {
+
+// The trilinear distance along one ray p + s dir, in index space: u(s) = u0 + s du. Inside the
+// box of voxel centres the value is read directly (eight voxels, no gradient, no call);
+// elsewhere DistanceGrid::sample's own clamping applies. Equals grid.distance(p + s dir,
+// Trilinear) up to the rounding of u.
+class RaySampler {
+ public:
+  RaySampler(const DistanceGrid& grid, const Eigen::Vector3d& p, const Eigen::Vector3d& dir)
+      : grid_(grid), p_(p), dir_(dir), data_(grid.distance_mm.data()) {
+    const ImageGeometry& g = grid.geometry;
+    u0_ = (g.direction.transpose() * (p - g.origin_mm)).cwiseQuotient(g.spacing_mm);
+    du_ = (g.direction.transpose() * dir).cwiseQuotient(g.spacing_mm);
+    for (int a = 0; a < 3; ++a) {
+      n_[a] = g.size[a];
+      hi_[a] = double(g.size[a] - 1);
+    }
+    sx_ = g.size[0];
+    sxy_ = g.size[0] * g.size[1];
+    fast_ = n_[0] > 1 && n_[1] > 1 && n_[2] > 1;
+  }
+  double operator()(double s) const {
+    const double u[3] = {u0_[0] + s * du_[0], u0_[1] + s * du_[1], u0_[2] + s * du_[2]};
+    if (!fast_ || !(u[0] >= 0.0 && u[0] <= hi_[0] && u[1] >= 0.0 && u[1] <= hi_[1] && u[2] >= 0.0 && u[2] <= hi_[2]))
+      return grid_.distance(p_ + s * dir_, GridInterpolation::Trilinear);
+    std::int64_t i0[3];
+    double t[3];
+    for (int a = 0; a < 3; ++a) {
+      i0[a] = static_cast<std::int64_t>(u[a]);
+      if (i0[a] > n_[a] - 2) i0[a] = n_[a] - 2;
+      t[a] = u[a] - static_cast<double>(i0[a]);
+    }
+    const float* c = data_ + i0[0] + sx_ * i0[1] + sxy_ * i0[2];
+    const double v000 = c[0], v100 = c[1], v010 = c[sx_], v110 = c[sx_ + 1];
+    const double v001 = c[sxy_], v101 = c[sxy_ + 1], v011 = c[sxy_ + sx_], v111 = c[sxy_ + sx_ + 1];
+    const double e00 = v000 + t[0] * (v100 - v000), e10 = v010 + t[0] * (v110 - v010);
+    const double e01 = v001 + t[0] * (v101 - v001), e11 = v011 + t[0] * (v111 - v011);
+    const double f0 = e00 + t[1] * (e10 - e00), f1 = e01 + t[1] * (e11 - e01);
+    return f0 + t[2] * (f1 - f0);
+  }
+
+ private:
+  const DistanceGrid& grid_;
+  Eigen::Vector3d p_, dir_, u0_, du_;
+  const float* data_;
+  std::int64_t n_[3], sx_, sxy_;
+  double hi_[3];
+  bool fast_;
+};
+
+}  // namespace
+
 WallHit cast_to_wall(const DistanceGrid& grid, const Eigen::Vector3d& p, const Eigen::Vector3d& dir,
                      double max_mm) {
   WallHit hit;
   const double h = min_spacing(grid.geometry);
-  auto phi_lin = [&](double s) { return grid.distance(p + s * dir, GridInterpolation::Trilinear); };
+  const RaySampler phi_lin(grid, p, dir);
   double s0 = 0.0, f0 = phi_lin(0.0);
   if (!(f0 < 0.0)) {
     hit.found = true;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <limits>
 #include <numbers>
 #include <numeric>
@@ -558,6 +559,31 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
     }
     return r;
   };
+  // The weighted minimal paths and the geodesic distances from one voxel: independent, so with
+  // two threads or more the geodesic one runs on a second thread (the same fields either way).
+  auto both_fields = [&](std::int32_t from, PathField& paths, PathField& geo) {
+    if (threads < 2) {
+      geo = geodesic_distances(lumen, g.spacing_mm, from);
+      paths = minimal_paths(lumen, g.spacing_mm, from, weight);
+      return;
+    }
+    std::exception_ptr failure;
+    std::thread other([&] {
+      try {
+        geo = geodesic_distances(lumen, g.spacing_mm, from);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+    });
+    try {
+      paths = minimal_paths(lumen, g.spacing_mm, from, weight);
+    } catch (...) {
+      other.join();
+      throw;
+    }
+    other.join();
+    if (failure) std::rethrow_exception(failure);
+  };
   struct Search {
     PathField paths, geodesic;
     std::vector<EndRecord> targets;
@@ -569,8 +595,7 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
   // found so far covers, repeatedly).
   auto search = [&](const DuctEnd& root, int root_opening) {
     Search out;
-    out.geodesic = geodesic_distances(lumen, g.spacing_mm, root.voxel);
-    out.paths = minimal_paths(lumen, g.spacing_mm, root.voxel, weight);
+    both_fields(root.voxel, out.paths, out.geodesic);
     if (!options.targets_mm.empty()) return out;
     for (std::size_t e = 0; e < openings; ++e) {
       if (static_cast<int>(e) == root_opening) continue;
@@ -665,8 +690,7 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
     } else if (widest >= 0 && source.voxel >= 0) {
       // The ends stay those found; only the paths are rerun from the new source.
       Search again;
-      again.geodesic = geodesic_distances(lumen, g.spacing_mm, source.voxel);
-      again.paths = minimal_paths(lumen, g.spacing_mm, source.voxel, weight);
+      both_fields(source.voxel, again.paths, again.geodesic);
       for (std::size_t t = 0; t < found.targets.size(); ++t)
         if (static_cast<int>(t) != widest) again.targets.push_back(found.targets[t]);
       if (root_is_end) again.targets.push_back({root, add_report(root, true, "")});

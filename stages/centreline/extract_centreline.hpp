@@ -49,7 +49,7 @@ struct CentrelineOptions {
   std::vector<Eigen::Vector3d> targets_mm;
   double step_mm = 0.5;               // spacing of the output points
   double min_branch_length_mm = 0.0;  // see step 6 above
-  int threads = 0;                    // for the centring; 0: the hardware's count
+  int threads = 0;                    // centring, radii, path fields; 0: the hardware's count
   std::string where = "grid";         // names the grid in error messages (e.g. its file name)
 };
 

@@ -18,21 +18,15 @@ LumenVoxels build_lumen_voxels(const DistanceGrid& grid, std::string_view where)
   lumen.bits.assign(words, 0);
   lumen.rank.assign(words, 0);
   const float* phi = grid.distance_mm.data();
-  // NaN and infinities first, in a loop the compiler vectorises; the grid's own validation then
-  // names the first bad voxel.
+  // One pass over the grid: the lumen bits and, in the same loop the compiler vectorises, a flag
+  // for NaN and infinities; the grid's own validation then names the first bad voxel, before any
+  // other error. The rank is stored as it goes and checked at the end, so a lumen larger than
+  // 32-bit ids can hold fails cleanly instead of being used wrapped.
   std::uint32_t bad = 0;
-  for (std::int64_t m = 0; m < n; ++m) {
-    std::uint32_t u;
-    std::memcpy(&u, phi + m, sizeof u);
-    bad |= static_cast<std::uint32_t>((u & 0x7f800000u) == 0x7f800000u);
-  }
-  if (bad) validate_distance_grid(grid, where);
   std::int64_t total = 0;
+  bool overflow = false;
   for (std::size_t w = 0; w < words; ++w) {
-    // The rank is checked before it is stored, so a lumen larger than 32-bit ids can hold fails
-    // cleanly instead of wrapping.
-    if (total > std::numeric_limits<std::int32_t>::max())
-      fail(where, "voxels", "lumen of more than 2^31 voxels is not supported");
+    overflow = overflow || total > std::numeric_limits<std::int32_t>::max();
     lumen.rank[w] = static_cast<std::uint32_t>(total);
     const std::int64_t start = static_cast<std::int64_t>(w) * 64;
     const float* p = phi + start;
@@ -41,19 +35,32 @@ LumenVoxels build_lumen_voxels(const DistanceGrid& grid, std::string_view where)
       // 0/1 bytes from a vectorised compare, packed eight at a time by a multiplication that
       // gathers each byte's low bit into the top byte.
       std::uint8_t neg[64];
-      for (int b = 0; b < 64; ++b) neg[b] = p[b] < 0.0f;
+      std::uint32_t bad_here = 0;
+      for (int b = 0; b < 64; ++b) {
+        std::uint32_t u;
+        std::memcpy(&u, p + b, sizeof u);
+        bad_here |= static_cast<std::uint32_t>((u & 0x7f800000u) == 0x7f800000u);
+        neg[b] = p[b] < 0.0f;
+      }
+      bad |= bad_here;
       for (int q = 0; q < 8; ++q) {
         std::uint64_t x;
         std::memcpy(&x, neg + 8 * q, sizeof x);
         word |= ((x * 0x0102040810204080ULL) >> 56) << (8 * q);
       }
     } else {
-      for (std::int64_t b = 0; start + b < n; ++b) word |= static_cast<std::uint64_t>(p[b] < 0.0f) << b;
+      for (std::int64_t b = 0; start + b < n; ++b) {
+        std::uint32_t u;
+        std::memcpy(&u, p + b, sizeof u);
+        bad |= static_cast<std::uint32_t>((u & 0x7f800000u) == 0x7f800000u);
+        word |= static_cast<std::uint64_t>(p[b] < 0.0f) << b;
+      }
     }
     lumen.bits[w] = word;
     total += LumenVoxels::popcount(word);
   }
-  if (total > std::numeric_limits<std::int32_t>::max())
+  if (bad) validate_distance_grid(grid, where);
+  if (overflow || total > std::numeric_limits<std::int32_t>::max())
     fail(where, "voxels", "lumen of more than 2^31 voxels is not supported");
   lumen.linear.reserve(static_cast<std::size_t>(total));
   lumen.depth_mm.reserve(static_cast<std::size_t>(total));

@@ -9,31 +9,32 @@ namespace endoproto {
 namespace {
 
 // Binary min-heap of voxel ids keyed by cost, with each id's slot recorded so a cost decrease
-// moves the entry instead of pushing a duplicate.
+// moves the entry instead of pushing a duplicate. Entries carry their key (a copy of the cost
+// the caller set before queuing), so the sifts read the heap array only.
 class IndexedHeap {
  public:
   explicit IndexedHeap(std::size_t n) : slot_(n, -1) {}
   bool empty() const { return heap_.empty(); }
 
-  void push_or_decrease(std::int32_t v, const std::vector<double>& key) {
-    std::int64_t s = slot_[v];
+  void push_or_decrease(std::int32_t v, double key) {
+    std::int32_t s = slot_[v];
     if (s < 0) {
-      s = static_cast<std::int64_t>(heap_.size());
-      heap_.push_back(v);
-      slot_[v] = s;
+      s = static_cast<std::int32_t>(heap_.size());
+      heap_.push_back({key, v});
+    } else {
+      heap_[s].key = key;
     }
-    sift_up(s, key);
+    sift_up(s);
   }
 
-  std::int32_t pop(const std::vector<double>& key) {
-    const std::int32_t top = heap_.front();
+  std::int32_t pop() {
+    const std::int32_t top = heap_.front().id;
     slot_[top] = -2;  // settled: never queued again
-    const std::int32_t last = heap_.back();
+    const Entry last = heap_.back();
     heap_.pop_back();
     if (!heap_.empty()) {
       heap_[0] = last;
-      slot_[last] = 0;
-      sift_down(0, key);
+      sift_down(0);
     }
     return top;
   }
@@ -41,36 +42,40 @@ class IndexedHeap {
   bool settled(std::int32_t v) const { return slot_[v] == -2; }
 
  private:
-  void sift_up(std::int64_t s, const std::vector<double>& key) {
-    const std::int32_t v = heap_[s];
+  struct Entry {
+    double key;
+    std::int32_t id;
+  };
+  void sift_up(std::int32_t s) {
+    const Entry e = heap_[s];
     while (s > 0) {
-      const std::int64_t p = (s - 1) / 2;
-      if (key[heap_[p]] <= key[v]) break;
+      const std::int32_t p = (s - 1) / 2;
+      if (heap_[p].key <= e.key) break;
       heap_[s] = heap_[p];
-      slot_[heap_[s]] = s;
+      slot_[heap_[s].id] = s;
       s = p;
     }
-    heap_[s] = v;
-    slot_[v] = s;
+    heap_[s] = e;
+    slot_[e.id] = s;
   }
-  void sift_down(std::int64_t s, const std::vector<double>& key) {
-    const std::int64_t n = static_cast<std::int64_t>(heap_.size());
-    const std::int32_t v = heap_[s];
+  void sift_down(std::int32_t s) {
+    const std::int32_t n = static_cast<std::int32_t>(heap_.size());
+    const Entry e = heap_[s];
     for (;;) {
-      std::int64_t c = 2 * s + 1;
+      std::int32_t c = 2 * s + 1;
       if (c >= n) break;
-      if (c + 1 < n && key[heap_[c + 1]] < key[heap_[c]]) ++c;
-      if (key[heap_[c]] >= key[v]) break;
+      if (c + 1 < n && heap_[c + 1].key < heap_[c].key) ++c;
+      if (heap_[c].key >= e.key) break;
       heap_[s] = heap_[c];
-      slot_[heap_[s]] = s;
+      slot_[heap_[s].id] = s;
       s = c;
     }
-    heap_[s] = v;
-    slot_[v] = s;
+    heap_[s] = e;
+    slot_[e.id] = s;
   }
 
-  std::vector<std::int32_t> heap_;
-  std::vector<std::int64_t> slot_;  // -1 never queued, -2 settled, else position in heap_
+  std::vector<Entry> heap_;
+  std::vector<std::int32_t> slot_;  // -1 never queued, -2 settled, else position in heap_
 };
 
 }  // namespace
@@ -86,9 +91,9 @@ PathField minimal_paths(const LumenVoxels& lumen, const Eigen::Vector3d& spacing
   const bool unit = weight.empty();
   IndexedHeap heap(n);
   f.cost[source] = 0.0;
-  heap.push_or_decrease(source, f.cost);
+  heap.push_or_decrease(source, 0.0);
   while (!heap.empty()) {
-    const std::int32_t v = heap.pop(f.cost);
+    const std::int32_t v = heap.pop();
     const double cv = f.cost[v];
     const double wv = unit ? 1.0 : weight[v];
     for_each_lumen_neighbour(lumen, nb, v, [&](std::int32_t u, int s) {
@@ -98,7 +103,7 @@ PathField minimal_paths(const LumenVoxels& lumen, const Eigen::Vector3d& spacing
       if (c < f.cost[u]) {
         f.cost[u] = c;
         f.parent[u] = v;
-        heap.push_or_decrease(u, f.cost);
+        heap.push_or_decrease(u, c);
       }
     });
   }

@@ -1,0 +1,79 @@
+// Global operator new of the endoproto-centreline program (not of its library): blocks of 4 MiB
+// and more are advised for transparent huge pages (madvise MADV_HUGEPAGE, the kernel's "madvise"
+// THP mode). The program's big buffers are the grid as read (the file's bytes, then its float
+// voxels) and the lumen's bit set, each written once from end to end: with 4 KiB pages every
+// page is a fault, which on a virtual machine costs ~10 us (18 MB of the aorta's grid: ~60 ms of
+// a ~120 ms run; 1.1 GB for a 512^3 grid: seconds), with 2 MiB pages a few hundred times fewer.
+// Memory comes from malloc as before and goes back through the default operator delete (free);
+// the advice only marks the block's whole 2 MiB pages eligible, so it is a no-op where THP is
+// off. Nothing else changes: the same bytes, the same results. Left out under AddressSanitizer,
+// whose own operator new checks new/delete pairing.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define ENDOPROTO_ASAN 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define ENDOPROTO_ASAN 1
+#endif
+
+#if !defined(ENDOPROTO_ASAN)
+#include <sys/mman.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <new>
+
+namespace {
+
+constexpr std::size_t kHugePage = std::size_t{2} << 20;
+constexpr std::size_t kAdviseFrom = std::size_t{4} << 20;
+
+void advise_huge(void* p, std::size_t n) {
+  const std::uintptr_t begin = reinterpret_cast<std::uintptr_t>(p);
+  const std::uintptr_t lo = (begin + kHugePage - 1) & ~(kHugePage - 1);
+  const std::uintptr_t hi = (begin + n) & ~(kHugePage - 1);
+  if (hi > lo) (void)::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+}
+
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (n == 0) n = 1;
+  for (;;) {
+    if (void* p = std::malloc(n)) {
+      if (n >= kAdviseFrom) advise_huge(p, n);
+      return p;
+    }
+    const std::new_handler handler = std::get_new_handler();
+    if (!handler) throw std::bad_alloc();
+    handler();
+  }
+}
+
+void* operator new[](std::size_t n) { return ::operator new(n); }
+
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  try {
+    return ::operator new(n);
+  } catch (...) {
+    return nullptr;
+  }
+}
+
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  try {
+    return ::operator new(n);
+  } catch (...) {
+    return nullptr;
+  }
+}
+
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+
+#endif  // !ENDOPROTO_ASAN
