@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <stdexcept>
 
 #include "formats/error.hpp"
 
@@ -35,10 +36,11 @@ std::string read_file_bytes(const fs::path& path, std::int64_t max_bytes) {
   return bytes;
 }
 
+static std::atomic<unsigned> temporary_counter{0};
+
 static fs::path temporary_beside(const fs::path& path) {
-  static std::atomic<unsigned> counter{0};
   fs::path tmp = path;
-  tmp += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+  tmp += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(temporary_counter++);
   return tmp;
 }
 
@@ -80,6 +82,49 @@ void write_file_atomic(const fs::path& path, std::string_view bytes) {
     if (std::fclose(f) != 0 || !ok)
       fail(where, "", std::string("write failed: ") + std::strerror(ok ? errno : (err2 ? err2 : err)));
   });
+}
+
+AtomicFileSet::~AtomicFileSet() { discard(); }
+
+void AtomicFileSet::discard() noexcept {
+  for (const auto& [tmp, final_path] : pending_) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+  }
+  pending_.clear();
+}
+
+void AtomicFileSet::write(const fs::path& path, const std::function<void(const fs::path& tmp)>& produce) {
+  const std::string name = path.filename().string();
+  const std::string ext = file_extension(path);
+  const fs::path tmp = path.parent_path() / (name.substr(0, name.size() - ext.size()) + ".tmp." +
+                                             std::to_string(::getpid()) + "." +
+                                             std::to_string(temporary_counter++) + ext);
+  pending_.emplace_back(tmp, path);
+  try {
+    produce(tmp);
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    const std::string t = tmp.string(), f = path.string();
+    for (size_t at = what.find(t); at != std::string::npos; at = what.find(t, at + f.size())) what.replace(at, t.size(), f);
+    throw std::runtime_error(what);
+  }
+}
+
+void AtomicFileSet::commit() {
+  for (const auto& [tmp, final_path] : pending_) fsync_file(tmp, final_path.string());
+  std::vector<fs::path> renamed;
+  for (const auto& [tmp, final_path] : pending_) {
+    std::error_code ec;
+    fs::rename(tmp, final_path, ec);
+    if (ec) {
+      // A partial set of outputs would pass for a complete one.
+      for (const auto& r : renamed) fs::remove(r, ec);
+      fail(final_path.string(), "rename", ec.message());
+    }
+    renamed.push_back(final_path);
+  }
+  pending_.clear();
 }
 
 std::string file_extension(const fs::path& path) {

@@ -6,6 +6,8 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace endoproto {
 
@@ -21,6 +23,30 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view bytes
 // Same, for writers that stream: `produce` receives the temporary path to write to.
 void write_file_atomic_with(const std::filesystem::path& path,
                             const std::function<void(const std::filesystem::path& tmp)>& produce);
+
+// Writes files that belong together (a run's outputs) so that all of them appear or none: each is
+// written to a temporary beside it, and only once every one was written are they renamed into
+// place, fsync'ed first. Should a writer or a rename fail, the temporaries are removed and so are
+// the files of the set already renamed; a set destroyed without commit() leaves nothing either.
+class AtomicFileSet {
+ public:
+  AtomicFileSet() = default;
+  ~AtomicFileSet();
+  AtomicFileSet(const AtomicFileSet&) = delete;
+  AtomicFileSet& operator=(const AtomicFileSet&) = delete;
+
+  // Runs `produce` on the temporary of `path`: "out.nii.gz" -> "out.tmp.<pid>.<n>.nii.gz" in the
+  // same folder (writers pick the encoding from the extension; the same folder makes the rename
+  // atomic). An error names `path`, the one the user gave, not the temporary.
+  void write(const std::filesystem::path& path, const std::function<void(const std::filesystem::path& tmp)>& produce);
+
+  // Renames every temporary into place. Throws FormatError naming the file that could not be.
+  void commit();
+
+ private:
+  void discard() noexcept;
+  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> pending_;  // (temporary, final)
+};
 
 // Lower-case extension of a file name, with compound endings kept whole: "a.nii.gz" -> ".nii.gz",
 // "b.mrk.json" -> ".mrk.json", "c.STL" -> ".stl".

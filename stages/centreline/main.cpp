@@ -18,6 +18,7 @@
 #include "formats/mesh_io/mesh_io.hpp"
 #include "stages/centreline/extract_centreline.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/triple.hpp"
 
 namespace {
 
@@ -25,27 +26,9 @@ using endoproto::Frame;
 
 // "X,Y,Z" in mm; throws std::invalid_argument naming the option.
 Eigen::Vector3d parse_point(const std::string& text, const std::string& option) {
-  Eigen::Vector3d p;
-  std::stringstream ss(text);
-  std::string item;
-  int n = 0;
-  while (std::getline(ss, item, ',')) {
-    if (n >= 3) break;
-    std::size_t used = 0;
-    double v = 0.0;
-    try {
-      v = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
-    if (used == 0 || used != item.size() || !std::isfinite(v))
-      throw std::invalid_argument(option + ": expected X,Y,Z in mm, got '" + text + "'");
-    p[n++] = v;
-  }
-  if (n != 3 || std::getline(ss, item, ','))
-    throw std::invalid_argument(option + ": expected X,Y,Z in mm, got '" + text + "'");
-  return p;
+  const auto p = endoproto::cli::parse_triple<double, std::invalid_argument>(
+      option, text, endoproto::cli::expected_triple("X,Y,Z in mm"));
+  return {p[0], p[1], p[2]};
 }
 
 std::vector<Eigen::Vector3d> parse_points(const std::string& text, const std::string& option) {

@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
@@ -96,7 +97,7 @@ StepProgress::StepProgress(std::string label, const CommonFlags& flags)
 
 StepProgress::~StepProgress() { finish(); }
 
-void StepProgress::operator()(std::string_view step, double fraction) {
+void StepProgress::operator()(std::string_view step, double fraction, std::string_view detail) {
   const auto now = Clock::now();
   if (step != step_) {
     finish();
@@ -110,8 +111,12 @@ void StepProgress::operator()(std::string_view step, double fraction) {
     log_event("progress", {{"step", step_}, {"fraction", std::min(fraction, 1.0)}, {"elapsed_s", elapsed}});
   }
   if (!draw_) return;
+  // "\x1b[K" clears the rest of the line: a shorter line would leave the end of the previous one.
+  const std::string tail = detail.empty() ? "" : "  " + std::string(detail);
   if (fraction >= 1.0) {
-    if (shown_) std::fprintf(stderr, "\r%s: %-14s done in %.1f s\n", label_.c_str(), step_.c_str(), elapsed);
+    if (shown_)
+      std::fprintf(stderr, "\r%s: %-14s done in %.1f s%s\x1b[K\n", label_.c_str(), step_.c_str(), elapsed,
+                   tail.c_str());
     shown_ = false;
     return;
   }
@@ -119,8 +124,8 @@ void StepProgress::operator()(std::string_view step, double fraction) {
   last_draw_ = now;
   shown_ = true;
   const int width = 30, filled = static_cast<int>(fraction * width + 0.5);
-  std::fprintf(stderr, "\r%s: %-14s [%.*s%*s] %3.0f%%", label_.c_str(), step_.c_str(), filled,
-               "##############################", width - filled, "", 100.0 * fraction);
+  std::fprintf(stderr, "\r%s: %-14s [%.*s%*s] %3.0f%%%s\x1b[K", label_.c_str(), step_.c_str(), filled,
+               "##############################", width - filled, "", 100.0 * fraction, tail.c_str());
   std::fflush(stderr);
 }
 

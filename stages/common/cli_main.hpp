@@ -59,7 +59,8 @@ class StepProgress {
   StepProgress(const StepProgress&) = delete;
   StepProgress& operator=(const StepProgress&) = delete;
 
-  void operator()(std::string_view step, double fraction);
+  // `detail` follows the bar on the terminal ("12/40 frames", the best fitness so far).
+  void operator()(std::string_view step, double fraction, std::string_view detail = {});
   // Ends the current line on the terminal (before an error message, say).
   void finish();
 

@@ -3,16 +3,13 @@
 // target and renames them all at the end, so a failed run leaves no output behind.
 #include <CLI/CLI.hpp>
 #include <sys/resource.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -23,6 +20,7 @@
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/triple.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
 
 namespace fs = std::filesystem;
@@ -31,21 +29,10 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-std::vector<double> parse_triple(const std::string& text, const char* option) {
-  std::vector<double> v;
-  std::stringstream s(text);
-  std::string item;
-  while (std::getline(s, item, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      fail(option, "", "expected three numbers X,Y,Z, got '" + text + "'");
-    }
-  }
-  if (v.size() != 3) fail(option, "", "expected three numbers X,Y,Z, got '" + text + "'");
-  return v;
+// A malformed value is a failure of the run here (exit 1), as the other checks of its flags are.
+Eigen::Vector3d parse_xyz(const std::string& text, const char* option) {
+  const auto v = cli::parse_triple<double, std::runtime_error>(option, text, cli::expected_triple("three numbers X,Y,Z"));
+  return {v[0], v[1], v[2]};
 }
 
 void require_extension(const std::string& path, const char* option, const std::set<std::string>& allowed) {
@@ -54,29 +41,6 @@ void require_extension(const std::string& path, const char* option, const std::s
   std::string list;
   for (const auto& a : allowed) list += (list.empty() ? "" : " ") + a;
   fail(path, option, "unsupported extension '" + ext + "' (expected one of: " + list + ")");
-}
-
-// OUT.ext -> OUT.tmp.<pid>.ext beside it: the writers pick the encoding from the extension, and
-// the same folder makes the final rename atomic.
-fs::path temporary_for(const fs::path& final_path) {
-  const std::string name = final_path.filename().string();
-  const std::string ext = file_extension(final_path);
-  const std::string stem = name.substr(0, name.size() - ext.size());
-  return final_path.parent_path() / (stem + ".tmp." + std::to_string(::getpid()) + ext);
-}
-
-// Runs a writer on the temporary of `final_path`; an error names the final path, which is the
-// one the user gave.
-void write_via_temporary(const fs::path& tmp, const fs::path& final_path,
-                         const std::function<void(const fs::path&)>& write) {
-  try {
-    write(tmp);
-  } catch (const std::exception& e) {
-    std::string what = e.what();
-    const std::string t = tmp.string(), f = final_path.string();
-    for (size_t at = what.find(t); at != std::string::npos; at = what.find(t, at + f.size())) what.replace(at, t.size(), f);
-    throw std::runtime_error(what);
-  }
 }
 
 // Peak resident memory of the process so far, MiB (Linux reports kilobytes).
@@ -203,7 +167,7 @@ int main(int argc, char** argv) {
   cli::CommonFlags common;
   cli::add_common_flags(app, common);
   return cli::run(app, argc, argv, [&]() -> int {
-  std::vector<std::pair<fs::path, fs::path>> pending;  // (temporary, final)
+  AtomicFileSet files;
   cli::StepProgress printer("devoxelise", common);
   try {
     require_extension(mesh_path, "--mesh", {".vtp", ".stl", ".ply", ".obj"});
@@ -223,10 +187,7 @@ int main(int argc, char** argv) {
     DevoxeliseParams params;
     if (iso_opt->count() > 0) params.iso = iso;
     params.inside = (inside == "below" || inside == "BELOW") ? InsideSide::Below : InsideSide::Above;
-    if (!seed_text.empty()) {
-      const auto s = parse_triple(seed_text, "--seed");
-      params.seed_mm = Eigen::Vector3d(s[0], s[1], s[2]);
-    }
+    if (!seed_text.empty()) params.seed_mm = parse_xyz(seed_text, "--seed");
     params.smooth_sigma_mm = smooth;
     if (app.count("--grid-spacing") > 0) params.grid_spacing_mm = grid_spacing;
     if (app.count("--band") > 0) params.band_mm = band;
@@ -236,10 +197,7 @@ int main(int argc, char** argv) {
     params.where = input;
 
     VolumeReadOptions read_options;
-    if (!slice_spacing_text.empty()) {
-      const auto s = parse_triple(slice_spacing_text, "--slice-spacing");
-      read_options.slice_spacing_mm = Eigen::Vector3d(s[0], s[1], s[2]);
-    }
+    if (!slice_spacing_text.empty()) read_options.slice_spacing_mm = parse_xyz(slice_spacing_text, "--slice-spacing");
     std::vector<StepTime> timings;
     auto t0 = Clock::now();
     printer("read", 0.0);
@@ -258,26 +216,20 @@ int main(int argc, char** argv) {
     // Smallest first, each freed once written, so that the grid - the largest - is written with
     // nothing else held (peak memory).
     {
-      const fs::path tmp = temporary_for(mesh_path);
-      pending.push_back({tmp, mesh_path});
       MeshWriteOptions mo;
       mo.file_frame = *parse_frame(frame);
-      write_via_temporary(tmp, mesh_path, [&](const fs::path& t) { write_mesh(t, result.mesh, mo); });
+      files.write(mesh_path, [&](const fs::path& t) { write_mesh(t, result.mesh, mo); });
       outputs.push_back({"mesh", mesh_path});
       result.mesh = SurfaceMesh{};
     }
     if (!mask_path.empty()) {
-      const fs::path tmp = temporary_for(mask_path);
-      pending.push_back({tmp, mask_path});
       VolumeWriteOptions vo;
       vo.compress = true;
-      write_via_temporary(tmp, mask_path, [&](const fs::path& t) { write_volume(t, result.mask, vo); });
+      files.write(mask_path, [&](const fs::path& t) { write_volume(t, result.mask, vo); });
       outputs.push_back({"mask", mask_path});
     }
     result.mask = Volume{};
     {
-      const fs::path tmp = temporary_for(grid_path);
-      pending.push_back({tmp, grid_path});
       // write_distance_grid would copy the grid into a volume; moving it in saves that copy.
       validate_distance_grid(result.grid, grid_path);
       Volume grid_volume;
@@ -286,31 +238,17 @@ int main(int argc, char** argv) {
       result.grid = DistanceGrid{};
       VolumeWriteOptions vo;
       vo.compress = compress;
-      write_via_temporary(tmp, grid_path, [&](const fs::path& t) { write_volume(t, grid_volume, vo); });
+      files.write(grid_path, [&](const fs::path& t) { write_volume(t, grid_volume, vo); });
       outputs.push_back({"grid", grid_path});
     }
     printer("write", 1.0);
     timings.push_back({"write", std::chrono::duration<double>(Clock::now() - t0).count()});
     if (!report_path.empty()) {
-      const fs::path tmp = temporary_for(report_path);
-      pending.push_back({tmp, report_path});
       outputs.push_back({"report", report_path});
       const std::string text = report_json(result.report, input, params, outputs, timings, peak_before_write).dump(2) + "\n";
-      write_via_temporary(tmp, report_path, [&](const fs::path& t) { write_file_atomic(t, text); });
+      files.write(report_path, [&](const fs::path& t) { write_file_atomic(t, text); });
     }
-    // All written: rename them into place. Should a rename fail, the outputs already renamed are
-    // removed as well, so that the run leaves no partial set of outputs.
-    std::vector<fs::path> renamed;
-    for (const auto& [tmp, final_path] : pending) {
-      std::error_code ec;
-      fs::rename(tmp, final_path, ec);
-      if (ec) {
-        for (const auto& r : renamed) fs::remove(r, ec);
-        fail(final_path.string(), "rename", ec.message());
-      }
-      renamed.push_back(final_path);
-    }
-    pending.clear();
+    files.commit();
     for (const auto& [kind, path] : outputs) {
       std::cout << kind << ": " << path << "\n";
       cli::log_event("output", {{"kind", kind}, {"path", path}});
@@ -318,10 +256,6 @@ int main(int argc, char** argv) {
     return 0;
   } catch (...) {
     printer.finish();
-    for (const auto& [tmp, final_path] : pending) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-    }
     throw;
   }
   });

@@ -12,7 +12,6 @@
 #include <filesystem>
 #include <iostream>
 #include <optional>
-#include <sstream>
 #include <string>
 
 #include "formats/centreline_io/centreline_io.hpp"
@@ -22,6 +21,7 @@
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/triple.hpp"
 #include "stages/optimise/genetic_algorithm.hpp"
 #include "stages/optimise/level1_objective.hpp"
 #include "stages/optimise/mechanical_population.hpp"
@@ -35,24 +35,9 @@ namespace fs = std::filesystem;
 
 // "X,Y,Z" in mm; throws std::invalid_argument naming the option.
 Eigen::Vector3d parse_point(const std::string& text, const std::string& option) {
-  Eigen::Vector3d p;
-  std::stringstream ss(text);
-  std::string item;
-  int n = 0;
-  while (std::getline(ss, item, ',')) {
-    std::size_t used = 0;
-    double v = 0.0;
-    try {
-      v = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (n >= 3 || used == 0 || used != item.size() || !std::isfinite(v))
-      throw std::invalid_argument(option + ": expected X,Y,Z in mm, got '" + text + "'");
-    p[n++] = v;
-  }
-  if (n != 3) throw std::invalid_argument(option + ": expected X,Y,Z in mm, got '" + text + "'");
-  return p;
+  const auto p = endoproto::cli::parse_triple<double, std::invalid_argument>(
+      option, text, endoproto::cli::expected_triple("X,Y,Z in mm"));
+  return {p[0], p[1], p[2]};
 }
 
 // An output's folder must exist before the run starts: a run is not wasted on a typo.
@@ -83,29 +68,6 @@ std::invalid_argument as_option_error(const std::invalid_argument& e) {
     if (field == name) return std::invalid_argument(option + what.substr(field.size()));
   return e;
 }
-
-class ProgressBar {
- public:
-  ProgressBar(int generations, bool on) : total_(generations), on_(on) {}
-  ~ProgressBar() {
-    if (on_ && shown_) std::fputc('\n', stderr);
-  }
-  void show(const endoproto::GenerationRecord& r) {
-    if (!on_) return;
-    constexpr int kWidth = 30;
-    const int filled = total_ > 0 ? kWidth * r.generation / total_ : kWidth;
-    std::fprintf(stderr, "\r[%-*s] generation %d/%d  best %.4g  mean %.4g  %.2f s", kWidth,
-                 std::string(static_cast<std::size_t>(filled), '#').c_str(), r.generation, total_, r.best, r.mean,
-                 r.wall_time_s);
-    std::fflush(stderr);
-    shown_ = true;
-  }
-
- private:
-  int total_;
-  bool on_;
-  bool shown_ = false;
-};
 
 }  // namespace
 
@@ -239,12 +201,12 @@ int main(int argc, char** argv) {
     } else if (level == 1) {
       init.base_design = endoproto::default_base_design();
     }
-    ProgressBar bar(ga.generations, endoproto::cli::show_progress(common));
+    endoproto::cli::StepProgress bar("optimise", common);
     const auto progress = [&](const endoproto::GenerationRecord& r) {
-      bar.show(r);
-      endoproto::cli::log_event("progress", {{"step", "generation"},
-                                             {"fraction", double(r.generation) / double(ga.generations)},
-                                             {"elapsed_s", r.wall_time_s}});
+      char detail[96];
+      std::snprintf(detail, sizeof detail, "generation %d/%d  best %.4g  mean %.4g  %.2f s", r.generation,
+                    ga.generations, r.best, r.mean, r.wall_time_s);
+      bar("generation", double(r.generation) / double(ga.generations), detail);
     };
 
     if (level == 1) {
@@ -257,6 +219,7 @@ int main(int argc, char** argv) {
       }
       endoproto::Level1Objective& objective = *built;
       const std::vector<endoproto::Genome> initial = endoproto::initial_genomes(init, objective, ga.population);
+      bar("generation", 0.0);  // elapsed_s then counts from the run's start, as wall_time_s does
       const endoproto::GaResult result = endoproto::run_genetic_algorithm(objective, ga, initial, progress);
 
       const endoproto::Level1Figures best = objective.figures(result.best.genome, result.best.evaluation);
@@ -303,6 +266,7 @@ int main(int argc, char** argv) {
     endoproto::MechanicalObjective& objective = *built;
 
     const endoproto::MechanicalFigures reference = objective.evaluate_design(objective.decode(start.reference));
+    bar("generation", 0.0);  // elapsed_s then counts from the run's start, as wall_time_s does
     const endoproto::GaResult result = endoproto::run_genetic_algorithm(objective, ga, start.initial, progress);
     const endoproto::MechanicalFigures best = endoproto::MechanicalFigures::unpack(result.best.evaluation.figures);
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 namespace endoproto {
@@ -30,15 +31,6 @@ const char* controller_name(ControllerType t) {
   return "passive";
 }
 
-const char* integrator_name(sim::Integrator i) {
-  switch (i) {
-    case sim::Integrator::RK2: return "rk2";
-    case sim::Integrator::RK4: return "rk4";
-    case sim::Integrator::SemiImplicit: return "semi-implicit";
-  }
-  return "rk4";
-}
-
 // The figures of one candidate as the report writes them (best and reference alike).
 ordered_json mechanical_candidate_json(const MechanicalObjective& o, const ChainDesign& d, const MechanicalFigures& f) {
   const MechanicalSettings& s = o.settings();
@@ -62,7 +54,7 @@ ordered_json mechanical_candidate_json(const MechanicalObjective& o, const Chain
   j["links"] = d.link_count();
   j["contact"] = s.level == 3;
   j["dt_s"] = number_or_null(f.dt_s);
-  j["integrator"] = integrator_name(s.duct.integrator);
+  j["integrator"] = sim::integrator_name(s.duct.integrator);
   j["insertion_speed_mm_per_s"] = d.base.insertion_speed_mm_per_s;
   j["depth_mm"] = depth;
   j["duration_s"] = depth / d.base.insertion_speed_mm_per_s + s.duct.settle_s;
@@ -86,7 +78,7 @@ ordered_json mechanical_candidate_json(const MechanicalObjective& o, const Chain
     j["step_order"] = {{"order_deg", s.step_order_deg},
                        {"duration_s", s.step_duration_s},
                        {"dt_s", number_or_null(f.step_dt_s)},
-                       {"integrator", integrator_name(s.duct.integrator)},
+                       {"integrator", sim::integrator_name(s.duct.integrator)},
                        {"response_band", 0.05},
                        {"max_response_time_s", number_or_null(f.step_response_time_s)},
                        {"max_overshoot_deg", number_or_null(f.step_overshoot_deg)},
@@ -118,6 +110,42 @@ ordered_json mechanical_candidate_json(const MechanicalObjective& o, const Chain
 
 ordered_json term_json(const CostTerm& t) { return {{"weight", t.weight}, {"scale", t.scale}}; }
 
+// The keys every level's report starts with: what the file is, and the run's size and cost.
+ordered_json report_header(int level, const GaSettings& s, const GaResult& r, int threads) {
+  ordered_json j;
+  j["format"] = "endoproto-optimise-report";
+  j["version"] = 1;
+  j["level"] = level;
+  j["population"] = s.population;
+  j["generations"] = static_cast<int>(r.history.size()) - 1;
+  j["generations_requested"] = s.generations;
+  j["stopped_on_stagnation"] = r.stopped_on_stagnation;
+  j["evaluations"] = r.evaluations;
+  j["seed"] = s.seed;
+  j["threads"] = threads;
+  j["wall_time_s"] = r.wall_time_s;
+  j["evaluations_per_s"] = r.wall_time_s > 0.0 ? double(r.evaluations) / r.wall_time_s : 0.0;
+  j["cpu_time_s"] = r.cpu_time_s;
+  return j;
+}
+
+// The trajectory the run followed; `grid` (levels 2 and 3) follows the centreline when given.
+ordered_json trajectory_json(const Trajectory& t, const std::string& centreline,
+                             const std::optional<ordered_json>& grid = std::nullopt) {
+  const Eigen::Vector3d& a = t.points_mm.front();
+  const Eigen::Vector3d& b = t.points_mm[static_cast<std::size_t>(t.target_index)];
+  ordered_json j;
+  j["centreline"] = centreline;
+  if (grid) j["grid"] = *grid;
+  j["frame"] = "LPS";
+  j["points"] = t.size();
+  j["target_index"] = t.target_index;
+  j["target_arc_mm"] = t.target_arc_mm();
+  j["source_mm"] = {a.x(), a.y(), a.z()};
+  j["target_mm"] = {b.x(), b.y(), b.z()};
+  return j;
+}
+
 }  // namespace
 
 ChainDesign mechanical_best_design(const MechanicalObjective& objective, const Genome& best,
@@ -144,20 +172,7 @@ std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
   const MechanicalFigures best = MechanicalFigures::unpack(r.best.evaluation.figures);
   const ChainDesign best_design = o.decode(r.best.genome);
   const ChainDesign ref_design = o.decode(info.reference_genome);
-  ordered_json j;
-  j["format"] = "endoproto-optimise-report";
-  j["version"] = 1;
-  j["level"] = ms.level;
-  j["population"] = s.population;
-  j["generations"] = static_cast<int>(r.history.size()) - 1;
-  j["generations_requested"] = s.generations;
-  j["stopped_on_stagnation"] = r.stopped_on_stagnation;
-  j["evaluations"] = r.evaluations;
-  j["seed"] = s.seed;
-  j["threads"] = info.threads;
-  j["wall_time_s"] = r.wall_time_s;
-  j["evaluations_per_s"] = r.wall_time_s > 0.0 ? double(r.evaluations) / r.wall_time_s : 0.0;
-  j["cpu_time_s"] = r.cpu_time_s;
+  ordered_json j = report_header(ms.level, s, r, info.threads);
   j["best"] = mechanical_candidate_json(o, best_design, best);
   j["reference"] = mechanical_candidate_json(o, ref_design, info.reference);
   j["reference"]["what"] = "level 1's best link lengths with the base design's actuator and joint parameters";
@@ -196,7 +211,7 @@ std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
   obj["diverged_cost"] = ms.diverged_cost;
   obj["settle_s"] = ms.duct.settle_s;
   obj["sample_period_s"] = ms.duct.sample_period_s;
-  obj["integrator"] = integrator_name(ms.duct.integrator);
+  obj["integrator"] = sim::integrator_name(ms.duct.integrator);
   obj["dt_s"] = ms.duct.dt_s > 0.0 ? ordered_json(ms.duct.dt_s) : ordered_json("stable_time_step");
   ordered_json genes = ordered_json::array();
   for (const RealGeneSpec& g : o.layout().reals)
@@ -213,17 +228,8 @@ std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
              {"elite_count", s.elite_count},
              {"stagnation_generations", s.stagnation_generations},
              {"stagnation_epsilon", s.stagnation_epsilon}};
-  const Trajectory& t = o.task().trajectory();
-  const Eigen::Vector3d& a = t.points_mm.front();
-  const Eigen::Vector3d& b = t.points_mm[static_cast<std::size_t>(t.target_index)];
-  j["trajectory"] = {{"centreline", info.centreline},
-                     {"grid", info.grid.empty() ? ordered_json(nullptr) : ordered_json(info.grid)},
-                     {"frame", "LPS"},
-                     {"points", t.size()},
-                     {"target_index", t.target_index},
-                     {"target_arc_mm", t.target_arc_mm()},
-                     {"source_mm", {a.x(), a.y(), a.z()}},
-                     {"target_mm", {b.x(), b.y(), b.z()}}};
+  j["trajectory"] = trajectory_json(o.task().trajectory(), info.centreline,
+                                    info.grid.empty() ? ordered_json(nullptr) : ordered_json(info.grid));
   j["init"] = info.init.empty() ? ordered_json(nullptr) : ordered_json(info.init);
   return j.dump(2) + "\n";
 }
@@ -260,20 +266,7 @@ std::string level1_report_json_text(const Level1RunInfo& info) {
   const Level1Settings& l1 = o.settings();
   const Trajectory& t = o.follower().trajectory();
   using json = nlohmann::ordered_json;
-  json j;
-  j["format"] = "endoproto-optimise-report";
-  j["version"] = 1;
-  j["level"] = 1;
-  j["population"] = s.population;
-  j["generations"] = static_cast<int>(r.history.size()) - 1;
-  j["generations_requested"] = s.generations;
-  j["stopped_on_stagnation"] = r.stopped_on_stagnation;
-  j["evaluations"] = r.evaluations;
-  j["seed"] = s.seed;
-  j["threads"] = info.threads;
-  j["wall_time_s"] = r.wall_time_s;
-  j["evaluations_per_s"] = r.wall_time_s > 0.0 ? double(r.evaluations) / r.wall_time_s : 0.0;
-  j["cpu_time_s"] = r.cpu_time_s;
+  json j = report_header(1, s, r, info.threads);
   j["best"] = {{"f", best.f},
                {"n_links", best.n_links},
                {"link_lengths_mm", best.link_lengths_mm},
@@ -307,15 +300,7 @@ std::string level1_report_json_text(const Level1RunInfo& info) {
              {"elite_count", s.elite_count},
              {"stagnation_generations", s.stagnation_generations},
              {"stagnation_epsilon", s.stagnation_epsilon}};
-  const Eigen::Vector3d& a = t.points_mm.front();
-  const Eigen::Vector3d& b = t.points_mm[static_cast<std::size_t>(t.target_index)];
-  j["trajectory"] = {{"centreline", info.centreline},
-                     {"frame", "LPS"},
-                     {"points", t.size()},
-                     {"target_index", t.target_index},
-                     {"target_arc_mm", t.target_arc_mm()},
-                     {"source_mm", {a.x(), a.y(), a.z()}},
-                     {"target_mm", {b.x(), b.y(), b.z()}}};
+  j["trajectory"] = trajectory_json(t, info.centreline);
   j["init"] = info.init.empty() ? json(nullptr) : json(info.init);
   return j.dump(2) + "\n";
 }

@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
-#include <sstream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -16,6 +16,7 @@
 #include "formats/frame.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/triple.hpp"
 #include "stages/phantom/phantom.hpp"
 
 namespace fs = std::filesystem;
@@ -23,26 +24,10 @@ using namespace endoproto;
 
 namespace {
 
-// "N" (all three axes) or "A,B,C", each parsed by `parse_one`.
-template <class T, class F>
-std::array<T, 3> parse_triple(const std::string& option, const std::string& text, F parse_one) {
-  std::vector<std::string> parts;
-  std::stringstream ss(text);
-  for (std::string item; std::getline(ss, item, ',');) parts.push_back(item);
-  if (parts.size() != 1 && parts.size() != 3)
-    throw cli::UsageError(option + ": expected one value or three separated by commas (got '" + text + "')");
-  std::array<T, 3> out{};
-  for (int a = 0; a < 3; ++a) {
-    const std::string& s = parts[parts.size() == 1 ? 0 : std::size_t(a)];
-    std::size_t used = 0;
-    try {
-      out[std::size_t(a)] = parse_one(s, used);
-    } catch (const std::exception&) {
-      used = std::string::npos;
-    }
-    if (used != s.size()) throw cli::UsageError(option + ": '" + s + "' is not a number");
-  }
-  return out;
+// "N" (all three axes) or "A,B,C".
+std::string triple_message(const std::string& text, std::optional<std::string_view> item) {
+  if (item) return "'" + std::string(*item) + "' is not a number";
+  return "expected one value or three separated by commas (got '" + text + "')";
 }
 
 std::string lower(std::string s) {
@@ -110,10 +95,8 @@ int main(int argc, char** argv) {
     const auto s = parse_phantom_shape(shape);
     if (!s) throw cli::UsageError("--shape: unknown shape '" + shape + "' (expected s-tube, helix, taper, y-bifurcation)");
     p.shape = *s;
-    p.size = parse_triple<std::int64_t>("--size", size_text,
-                                        [](const std::string& t, std::size_t& used) { return std::stoll(t, &used); });
-    const auto sp = parse_triple<double>("--spacing", spacing_text,
-                                         [](const std::string& t, std::size_t& used) { return std::stod(t, &used); });
+    p.size = cli::parse_triple<std::int64_t>("--size", size_text, triple_message, true);
+    const auto sp = cli::parse_triple<double>("--spacing", spacing_text, triple_message, true);
     p.spacing_mm = Eigen::Vector3d(sp[0], sp[1], sp[2]);
     const auto nm = parse_noise_model(noise_model);
     if (!nm) throw cli::UsageError("--noise-model: expected gaussian or rician (got '" + noise_model + "')");

@@ -1,6 +1,6 @@
 # endoproto_render: the virtual endoscope (cameras, camera paths, headlight, ray casting) and the
-# outside overview (overview*.cpp). Embree stays PRIVATE inside renderer.cpp and overview.cpp; the
-# library reads and writes no file. Frame output (PNG, MP4 through OpenCV) and the overview's
+# outside overview (overview*.cpp). Embree stays PRIVATE inside renderer.cpp and overview.cpp (and
+# embree_ray.hpp, which only they include); the library reads and writes no file. Frame output (PNG, MP4 through OpenCV) and the overview's
 # colour bar are a library of their own for the two programs and their tests.
 add_library(endoproto_render STATIC
   camera.cpp

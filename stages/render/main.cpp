@@ -46,28 +46,6 @@ std::string check_size(const std::string& text) {
   return {};
 }
 
-class Progress {
- public:
-  Progress(bool show, std::size_t total) : show_(show), total_(total) {}
-  void update(std::size_t done) {
-    if (!show_) return;
-    const auto now = Clock::now();
-    if (done < total_ && std::chrono::duration<double>(now - last_).count() < 0.1) return;
-    last_ = now;
-    const int width = 30;
-    const int filled = total_ ? static_cast<int>(width * done / total_) : width;
-    std::fprintf(stderr, "\rendoproto-render: [%-*s] %zu/%zu frames", width,
-                 std::string(static_cast<std::size_t>(filled), '#').c_str(), done, total_);
-    if (done >= total_) std::fprintf(stderr, "\n");
-    std::fflush(stderr);
-  }
-
- private:
-  bool show_;
-  std::size_t total_;
-  Clock::time_point last_{};
-};
-
 std::string snapshot_file_name(std::size_t index) {
   char name[48];
   std::snprintf(name, sizeof name, "snapshot_%03zu.png", index);
@@ -371,19 +349,21 @@ int main(int argc, char** argv) {
                    outside, cameras.size(), first_outside, p.x(), p.y(), p.z());
     }
 
-    Progress progress(cli::show_progress(common), cameras.size());
+    cli::StepProgress progress("render", common);
+    const std::size_t frames = cameras.size();
     FrameOutputOptions fo;
     fo.fps = fps;
     double render_s = 0.0;
     long long rays = 0, hits = 0;
     const auto t0 = Clock::now();
+    progress("frames", 0.0);
     write_frames(out_path, cameras.size(), fo, [&](std::size_t i, RgbImage& image) {
       const auto r0 = Clock::now();
       const RenderStats s = renderer.render(cameras[i], width, height, headlight, image);
       render_s += std::chrono::duration<double>(Clock::now() - r0).count();
       rays += s.rays;
       hits += s.hits;
-      progress.update(i + 1);
+      progress("frames", double(i + 1) / double(frames), std::to_string(i + 1) + "/" + std::to_string(frames) + " frames");
     });
     const double total_s = std::chrono::duration<double>(Clock::now() - t0).count();
     if (!common.quiet)

@@ -13,6 +13,7 @@
 
 #include "formats/error.hpp"
 #include "stages/render/camera.hpp"
+#include "stages/render/embree_ray.hpp"
 #include "stages/render/tile_pool.hpp"
 
 namespace endoproto::render {
@@ -216,20 +217,7 @@ void render_overview(const SurfaceMesh& duct, const std::vector<TubeSegment>& tu
         for (int layer = 0;; ++layer) {
           if (layer == style.max_wall_layers) break;
           RTCRayHit rh;
-          rh.ray.org_x = o.x();
-          rh.ray.org_y = o.y();
-          rh.ray.org_z = o.z();
-          rh.ray.dir_x = fwd.x();
-          rh.ray.dir_y = fwd.y();
-          rh.ray.dir_z = fwd.z();
-          rh.ray.tnear = tnear;
-          rh.ray.tfar = std::numeric_limits<float>::infinity();
-          rh.ray.time = 0.0f;
-          rh.ray.mask = 0xFFFFFFFFu;
-          rh.ray.id = 0;
-          rh.ray.flags = 0;
-          rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-          rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+          start_ray(rh, o.x(), o.y(), o.z(), fwd.x(), fwd.y(), fwd.z(), tnear);
           rtcIntersect1(s.scene, &context, &rh);
           if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) break;
           const Eigen::Vector3f n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "formats/error.hpp"
+#include "stages/render/embree_ray.hpp"
 #include "stages/render/tile_pool.hpp"
 
 namespace endoproto::render {
@@ -82,32 +83,22 @@ struct Rays {
   }
 };
 
+// A packet of Embree rays: its type, its intersection call, and its layout on screen, kWide
+// columns by K / kWide rows.
+template <class T, int Wide, void (*Intersect)(const int*, RTCScene, RTCIntersectContext*, T*)>
+struct PacketOf {
+  using Type = T;
+  static constexpr int kWide = Wide;
+  static void intersect(const int* valid, RTCScene s, RTCIntersectContext* c, Type* r) { Intersect(valid, s, c, r); }
+};
 template <int K>
 struct Packet;
 template <>
-struct Packet<16> {
-  using Type = RTCRayHit16;
-  static constexpr int kWide = 4;
-  static void intersect(const int* valid, RTCScene s, RTCIntersectContext* c, Type* r) {
-    rtcIntersect16(valid, s, c, r);
-  }
-};
+struct Packet<16> : PacketOf<RTCRayHit16, 4, rtcIntersect16> {};
 template <>
-struct Packet<8> {
-  using Type = RTCRayHit8;
-  static constexpr int kWide = 4;
-  static void intersect(const int* valid, RTCScene s, RTCIntersectContext* c, Type* r) {
-    rtcIntersect8(valid, s, c, r);
-  }
-};
+struct Packet<8> : PacketOf<RTCRayHit8, 4, rtcIntersect8> {};
 template <>
-struct Packet<4> {
-  using Type = RTCRayHit4;
-  static constexpr int kWide = 2;
-  static void intersect(const int* valid, RTCScene s, RTCIntersectContext* c, Type* r) {
-    rtcIntersect4(valid, s, c, r);
-  }
-};
+struct Packet<4> : PacketOf<RTCRayHit4, 2, rtcIntersect4> {};
 
 struct FrameJob {
   const Rays* rays;
@@ -225,19 +216,10 @@ long long Renderer::Impl::trace_rect_single(const FrameJob& job, int x0, int y0,
   const Rays& r = *job.rays;
   for (int py = y0; py < y1; ++py)
     for (int px = x0; px < x1; ++px) {
+      float dx = 0, dy = 0, dz = 0;
+      r.direction(px, py, dx, dy, dz);
       RTCRayHit rh;
-      rh.ray.org_x = r.ox;
-      rh.ray.org_y = r.oy;
-      rh.ray.org_z = r.oz;
-      r.direction(px, py, rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
-      rh.ray.tnear = 0.0f;
-      rh.ray.tfar = std::numeric_limits<float>::infinity();
-      rh.ray.time = 0.0f;
-      rh.ray.mask = 0xFFFFFFFFu;
-      rh.ray.id = 0;
-      rh.ray.flags = 0;
-      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+      start_ray(rh, r.ox, r.oy, r.oz, dx, dy, dz);
       rtcIntersect1(scene, &context, &rh);
       const std::size_t at = static_cast<std::size_t>(py) * static_cast<std::size_t>(job.width) +
                              static_cast<std::size_t>(px);
@@ -415,20 +397,8 @@ RayHit Renderer::intersect(const Eigen::Vector3d& origin_mm, const Eigen::Vector
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
-  rh.ray.org_x = static_cast<float>(o.x());
-  rh.ray.org_y = static_cast<float>(o.y());
-  rh.ray.org_z = static_cast<float>(o.z());
-  rh.ray.dir_x = static_cast<float>(d.x());
-  rh.ray.dir_y = static_cast<float>(d.y());
-  rh.ray.dir_z = static_cast<float>(d.z());
-  rh.ray.tnear = 0.0f;
-  rh.ray.tfar = std::numeric_limits<float>::infinity();
-  rh.ray.time = 0.0f;
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  start_ray(rh, static_cast<float>(o.x()), static_cast<float>(o.y()), static_cast<float>(o.z()),
+            static_cast<float>(d.x()), static_cast<float>(d.y()), static_cast<float>(d.z()));
   rtcIntersect1(m.scene, &context, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return out;
   out.hit = true;

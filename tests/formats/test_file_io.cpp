@@ -1,8 +1,11 @@
 // Atomic writes, bounded reads and zlib/gzip codecs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
@@ -58,6 +61,86 @@ TEST(FileIo, ExtensionKeepsCompoundEndings) {
   EXPECT_EQ(file_extension("b.mrk.json"), ".mrk.json");
   EXPECT_EQ(file_extension("c.json"), ".json");
   EXPECT_EQ(file_extension("noext"), "");
+}
+
+// Every name in `dir`, sorted: what a run leaves behind.
+static std::vector<std::string> names_in(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+static fs::path empty_folder(const std::string& name) {
+  const fs::path d = scratch(name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+TEST(FileIo, FileSetAppearsOnlyOnCommit) {
+  const fs::path d = empty_folder("set-ok");
+  AtomicFileSet files;
+  files.write(d / "mesh.vtp", [&](const fs::path& tmp) {
+    EXPECT_EQ(tmp.parent_path(), d);  // the same folder: the rename is atomic
+    EXPECT_EQ(file_extension(tmp), ".vtp") << tmp;  // writers choose the encoding by extension
+    write_file_atomic(tmp, "mesh");
+  });
+  files.write(d / "mask.nii.gz", [](const fs::path& tmp) {
+    EXPECT_EQ(file_extension(tmp), ".nii.gz") << tmp;
+    write_file_atomic(tmp, "mask");
+  });
+  EXPECT_FALSE(fs::exists(d / "mesh.vtp"));
+  EXPECT_FALSE(fs::exists(d / "mask.nii.gz"));
+  files.commit();
+  EXPECT_EQ(names_in(d), (std::vector<std::string>{"mask.nii.gz", "mesh.vtp"}));
+  EXPECT_EQ(read_file_bytes(d / "mesh.vtp", 100), "mesh");
+  EXPECT_EQ(read_file_bytes(d / "mask.nii.gz", 100), "mask");
+}
+
+TEST(FileIo, FileSetFailedWriterLeavesNoOutputAndNoTemporary) {
+  const fs::path d = empty_folder("set-writer-fails");
+  try {
+    AtomicFileSet files;
+    files.write(d / "mesh.vtp", [](const fs::path& tmp) { write_file_atomic(tmp, "mesh"); });
+    files.write(d / "grid.nrrd", [](const fs::path& tmp) {
+      write_file_atomic(tmp, "partial");
+      fail(tmp.string(), "", "disk full");
+    });
+    files.commit();
+    FAIL() << "expected an error";
+  } catch (const std::runtime_error& e) {
+    // The user gave grid.nrrd: the message names it, not the temporary.
+    EXPECT_EQ(std::string(e.what()), (d / "grid.nrrd").string() + ": disk full");
+  }
+  EXPECT_EQ(names_in(d), std::vector<std::string>{});
+}
+
+TEST(FileIo, FileSetFailedRenameRemovesTheOutputsAlreadyRenamed) {
+  const fs::path d = empty_folder("set-rename-fails");
+  // A folder with content cannot be replaced by a file.
+  fs::create_directories(d / "grid.nrrd" / "in-the-way");
+  try {
+    AtomicFileSet files;
+    files.write(d / "mesh.vtp", [](const fs::path& tmp) { write_file_atomic(tmp, "mesh"); });
+    files.write(d / "grid.nrrd", [](const fs::path& tmp) { write_file_atomic(tmp, "grid"); });
+    files.commit();
+    FAIL() << "expected an error";
+  } catch (const FormatError& e) {
+    EXPECT_EQ(e.where(), (d / "grid.nrrd").string());
+    EXPECT_EQ(e.field(), "rename");
+  }
+  EXPECT_EQ(names_in(d), std::vector<std::string>{"grid.nrrd"});
+  EXPECT_EQ(names_in(d / "grid.nrrd"), std::vector<std::string>{"in-the-way"});
+}
+
+TEST(FileIo, FileSetWithoutCommitLeavesNothing) {
+  const fs::path d = empty_folder("set-abandoned");
+  {
+    AtomicFileSet files;
+    files.write(d / "report.json", [](const fs::path& tmp) { write_file_atomic(tmp, "{}"); });
+  }
+  EXPECT_EQ(names_in(d), std::vector<std::string>{});
 }
 
 TEST(Zlib, RoundTripBothWrappers) {

@@ -119,33 +119,51 @@ inline void check_polydata(const vtk::PolyData& p) {
                              " values of " + std::to_string(a.components) + " components");
 }
 
+// Runs the harness's own checks of what a reader returned: their FormatError is a broken
+// contract. It is told apart from the reader's errors here, where it is raised, and not by its
+// text or its `where`: an input may hold any word (libFuzzer learns the harness's strings and
+// inserts them), and a reader's error quotes its input.
+template <class Check>
+void check_result(const Check& check) {
+  try {
+    check();
+  } catch (const FormatError& e) {
+    throw ContractBroken(std::string("reader returned an invalid result: ") + e.what());
+  }
+}
+
+inline void check_volume(const Volume& v) {
+  check_result([&] { validate_volume(v, "fuzz"); });
+}
+
 // Runs the named reader on `bytes`; the file (or folder) it reads is named after the target.
 inline void read_as(const std::string& target, std::string_view bytes, fs::path& named) {
   const fs::path& dir = scratch().root();
   if (target == "metaimage") {
     named = dir / "input.mha";
     write_input(named, bytes);
-    validate_volume(read_metaimage(named), "fuzz");
+    check_volume(read_metaimage(named));
   } else if (target == "nifti") {
     // The reader detects gzip from the bytes; the name follows them as a user's file would.
     named = dir / (starts_with_bytes(bytes, "\x1f\x8b") ? "input.nii.gz" : "input.nii");
     write_input(named, bytes);
-    validate_volume(read_nifti(named), "fuzz");
+    check_volume(read_nifti(named));
   } else if (target == "nrrd") {
     named = dir / "input.nrrd";
     write_input(named, bytes);
-    validate_volume(read_nrrd(named), "fuzz");
+    check_volume(read_nrrd(named));
   } else if (target == "slices") {
     const bool png = starts_with_bytes(bytes, "\x89PNG");
     named = one_file_folder("slices", png ? "slice_0000.png" : "slice_0000.tif", bytes);
-    validate_volume(read_slice_stack(named), "fuzz");
+    check_volume(read_slice_stack(named));
   } else if (target == "dicom") {
     named = one_file_folder("dicom", "slice_0000.dcm", bytes);
-    validate_volume(read_dicom_series(named), "fuzz");
+    check_volume(read_dicom_series(named));
   } else if (target == "stl" || target == "ply" || target == "obj" || target == "vtp_mesh") {
     named = dir / (target == "vtp_mesh" ? std::string("input.vtp") : "input." + target);
     write_input(named, bytes);
-    validate_mesh(read_mesh(named), "fuzz");
+    const SurfaceMesh mesh = read_mesh(named);
+    check_result([&] { validate_mesh(mesh, "fuzz"); });
   } else if (target == "vtp") {
     named = dir / "input.vtp";
     write_input(named, bytes);
@@ -156,19 +174,23 @@ inline void read_as(const std::string& target, std::string_view bytes, fs::path&
                       : target == "centreline_json" ? ".json" : ".mrk.json";
     named = dir / (std::string("input") + ext);
     write_input(named, bytes);
-    validate_centreline(read_centreline(named), "fuzz");
+    const Centreline centreline = read_centreline(named);
+    check_result([&] { validate_centreline(centreline, "fuzz"); });
   } else if (target == "chain_design") {
     named = dir / "design.json";
     write_input(named, bytes);
     const ChainDesign d = read_chain_design(named);
-    validate_chain_design(d, "fuzz");
-    // The writer's text must read back as the same design: what is accepted can be saved.
-    if (!(parse_chain_design(to_json_text(d), "fuzz-round-trip") == d))
-      throw ContractBroken("chain design does not round-trip through to_json_text");
+    check_result([&] {
+      validate_chain_design(d, "fuzz");
+      // The writer's text must read back as the same design: what is accepted can be saved.
+      if (!(parse_chain_design(to_json_text(d), "fuzz-round-trip") == d))
+        throw ContractBroken("chain design does not round-trip through to_json_text");
+    });
   } else if (target == "trajectory_csv") {
     named = dir / "trajectory.csv";
     write_input(named, bytes);
-    validate_trajectory(read_trajectory_csv(named), "fuzz");
+    const ChainTrajectory trajectory = read_trajectory_csv(named);
+    check_result([&] { validate_trajectory(trajectory, "fuzz"); });
   } else {
     throw std::invalid_argument("unknown fuzz target '" + target + "'");
   }
@@ -184,10 +206,6 @@ inline Outcome run_target(const std::string& target, std::string_view bytes) {
     throw;
   } catch (const FormatError& e) {
     const std::string message = e.what();
-    // Judged by where the error was raised, not by its text: a parse error quotes the input,
-    // which may hold any word (libFuzzer learns this file's strings and inserts them).
-    if (e.where() == "fuzz-round-trip" || e.where() == "fuzz")
-      throw ContractBroken("reader returned an invalid result: " + message);
     // Readers name the file (or the folder of a folder reader, or a file in it).
     const std::string name = named.string();
     if (name.empty() || message.find(name) == std::string::npos)

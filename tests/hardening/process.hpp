@@ -1,37 +1,30 @@
-// Runs the endoproto programs as a user would, in a child process, with the faults the hardening
-// tests inject: a file-size limit, another user's rights, a memory limit, a SIGKILL at a chosen
-// moment. Header-only, shared by tests/hardening/test_*.cpp.
+// The hardening tests' fixtures: the programs of this build, scratch folders, inputs made once and
+// shared, a small filesystem. Running the programs, with the faults injected, is
+// tests/support/process.hpp. Header-only, shared by tests/hardening/test_*.cpp.
 #pragma once
 
 #include <fcntl.h>
-#include <signal.h>
 #include <sys/file.h>
 #include <sys/mount.h>
-#include <sys/resource.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cstdint>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
-#include <optional>
-#include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
+
+#include "tests/support/process.hpp"
 
 namespace endoproto::hardening {
 
 namespace fs = std::filesystem;
-
-inline fs::path bin_dir() { return ENDOPROTO_BIN_DIR; }
+using namespace ::endoproto::testing;
 
 // The program's path, or empty when this build does not have it (ENDOPROTO_STAGES left it out).
 inline fs::path program(const std::string& stage) {
@@ -42,93 +35,6 @@ inline fs::path program(const std::string& stage) {
 #define ENDOPROTO_REQUIRE_PROGRAM(var, stage)                                   \
   const ::std::filesystem::path var = ::endoproto::hardening::program(stage);   \
   if (var.empty()) GTEST_SKIP() << "endoproto-" << stage << " is not built here"
-
-struct RunOptions {
-  std::optional<std::int64_t> max_file_bytes;     // RLIMIT_FSIZE (writes past it fail with EFBIG)
-  std::optional<std::int64_t> max_address_bytes;  // RLIMIT_AS
-  std::optional<uid_t> as_user;                   // drop to this uid/gid (when run as root)
-  std::map<std::string, std::string> env;         // added to the environment
-  // Called every millisecond while the child runs; returning true SIGKILLs it.
-  std::function<bool()> kill_when;
-  double timeout_s = 600;
-};
-
-struct RunResult {
-  int exit_code = -1;  // when it exited
-  int signal = 0;      // when a signal ended it
-  std::string err;     // its stderr
-  double seconds = 0;
-  bool killed_by_us = false;
-  double max_rss_mb = 0;  // peak resident memory of the child
-};
-
-inline std::string read_all(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-inline RunResult run(const std::vector<std::string>& argv, const RunOptions& o = {}) {
-  const fs::path err_file = fs::temp_directory_path() / ("endoproto-hardening-err-" + std::to_string(::getpid()));
-  const auto t0 = std::chrono::steady_clock::now();
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error("fork failed");
-  if (pid == 0) {
-    const int fd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0666);
-    if (fd >= 0) {
-      ::dup2(fd, STDERR_FILENO);
-      ::close(fd);
-    }
-    const int null = ::open("/dev/null", O_WRONLY);
-    if (null >= 0) ::dup2(null, STDOUT_FILENO);
-    // Past the size limit a write fails with EFBIG instead of killing the process with SIGXFSZ,
-    // as on a full disk, where it fails with ENOSPC.
-    ::signal(SIGXFSZ, SIG_IGN);
-    if (o.max_file_bytes) {
-      const rlimit r{static_cast<rlim_t>(*o.max_file_bytes), static_cast<rlim_t>(*o.max_file_bytes)};
-      ::setrlimit(RLIMIT_FSIZE, &r);
-    }
-    if (o.max_address_bytes) {
-      const rlimit r{static_cast<rlim_t>(*o.max_address_bytes), static_cast<rlim_t>(*o.max_address_bytes)};
-      ::setrlimit(RLIMIT_AS, &r);
-    }
-    if (o.as_user && (::setgid(*o.as_user) != 0 || ::setuid(*o.as_user) != 0)) ::_exit(126);
-    for (const auto& [k, v] : o.env) ::setenv(k.c_str(), v.c_str(), 1);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    ::execv(args[0], args.data());
-    ::_exit(127);
-  }
-  RunResult r;
-  int status = 0;
-  rusage usage{};
-  for (;;) {
-    const pid_t done = ::wait4(pid, &status, WNOHANG, &usage);
-    if (done == pid) break;
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if ((o.kill_when && !r.killed_by_us && o.kill_when()) || t > o.timeout_s) {
-      ::kill(pid, SIGKILL);
-      r.killed_by_us = true;
-    }
-    std::this_thread::sleep_for(std::chrono::microseconds(o.kill_when ? 200 : 2000));
-  }
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.max_rss_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;
-  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
-  r.err = read_all(err_file);
-  std::error_code ec;
-  fs::remove(err_file, ec);
-  return r;
-}
-
-inline std::string describe(const RunResult& r) {
-  std::ostringstream s;
-  s << "exit " << r.exit_code << " signal " << r.signal << " after " << r.seconds << " s, stderr: " << r.err;
-  return s.str();
-}
 
 // A fresh, empty folder for one test, removed at the end (kept when the test failed, to look at).
 class TempDir {

@@ -128,10 +128,14 @@ TEST_F(Determinism, Convert) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"scan.mha", "scan.nrrd"}, {"scan.mha", "scan.nii.gz"}, {"mesh.vtp", "mesh.stl"},
       {"mesh.vtp", "mesh.ply"},  {"centreline.vtp", "centreline.json"}, {"centreline.vtp", "centreline.csv"}};
-  for (const auto& [from, to] : cases)
+  // Not a structured binding: clang 14 (the sanitizer build) cannot capture one in a lambda.
+  for (const auto& c : cases) {
+    const std::string& from = c.first;
+    const std::string& to = c.second;
     expect_identical_runs("convert-" + to, {{}}, [&](const fs::path& o) {
       return std::vector<std::string>{exe, in(from), o / to, "--quiet"};
     });
+  }
 }
 
 TEST_F(Determinism, Devoxelise) {

@@ -165,14 +165,8 @@ TEST(HugeHeaderControl, SmallVolumeConvertsUnderTheAddressLimit) {
 // of 256 MiB, which no stage's model allows for 134 M voxels.
 // The --help text (stdout) of `exe`.
 std::string read_all_help(const fs::path& exe) {
-  const fs::path out = fs::temp_directory_path() / ("endoproto-help-" + std::to_string(::getpid()));
-  const std::string command = exe.string() + " --help > " + out.string() + " 2>&1";
-  const int rc = std::system(command.c_str());
-  (void)rc;
-  const std::string text = read_all(out);
-  std::error_code ec;
-  fs::remove(out, ec);
-  return text;
+  const RunResult r = run({exe.string(), "--help"});
+  return r.out + r.err;
 }
 
 class Budget : public ::testing::Test {

@@ -20,13 +20,12 @@ using testing::ScratchDir;
 
 TEST(CentrelineAorta, MatchesVmtkOnTheDevoxelisedLevelSet) {
   if (!testing::have_aorta()) GTEST_SKIP() << "no " << testing::aorta_dir();
-  ASSERT_TRUE(testing::fs::exists(testing::program("endoproto-devoxelise"))) << "endoproto-devoxelise is not built";
+  ASSERT_TRUE(testing::fs::exists(testing::program_path("endoproto-devoxelise"))) << "endoproto-devoxelise is not built";
   const ScratchDir dir("centreline-aorta");
-  const testing::Run dev = testing::run(
-      dir.path(), "endoproto-devoxelise",
+  const testing::RunResult dev = testing::run_program("endoproto-devoxelise",
       (testing::aorta_dir() / "aorta-final-levelset.mha").string() + " --inside below --iso 0 --mesh " +
           (dir / "aorta.vtp") + " --grid " + (dir / "aorta.nrrd"));
-  ASSERT_EQ(dev.code, 0) << dev.err;
+  ASSERT_EQ(dev.exit_code, 0) << dev.err;
   const DistanceGrid grid = read_distance_grid(dir / "aorta.nrrd");
   const SurfaceMesh mesh = read_mesh(dir / "aorta.vtp");
   CentrelineOptions options;

@@ -41,11 +41,11 @@ DistanceGrid y_grid() {
 class CentrelineCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_TRUE(testing::fs::exists(testing::program("endoproto-centreline"))) << "endoproto-centreline is not built";
+    ASSERT_TRUE(testing::fs::exists(testing::program_path("endoproto-centreline"))) << "endoproto-centreline is not built";
     grid_ = y_grid();
     write_distance_grid(dir_ / "grid.nrrd", grid_);
   }
-  testing::Run centreline(const std::string& args) { return testing::run(dir_.path(), "endoproto-centreline", args); }
+  testing::RunResult centreline(const std::string& args) { return testing::run_program("endoproto-centreline", args); }
 
   ScratchDir dir_{"centreline-cli"};
   DistanceGrid grid_;
@@ -68,29 +68,29 @@ TEST_F(CentrelineCli, OutputsInEveryEncodingMatchTheLibrary) {
   const CentrelineResult lib = extract_centreline(read_distance_grid(dir_ / "grid.nrrd"), o);
   for (const char* ext : {".vtp", ".csv", ".json"}) {
     const std::string out = dir_ / (std::string("cl") + ext);
-    const testing::Run r = centreline((dir_ / "grid.nrrd") + " --out " + out);
-    ASSERT_EQ(r.code, 0) << r.err;
+    const testing::RunResult r = centreline((dir_ / "grid.nrrd") + " --out " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.out.find("3 branches, 1 bifurcations, 2 ends"), std::string::npos) << r.out;
     // Truth: the library's own result; the encodings keep doubles to 1e-9 mm.
     expect_same(read_centreline(out), lib.centreline, 1e-9);
   }
   // Written in RAS, read back (the CSV records its frame) in LPS.
-  const testing::Run ras = centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "ras.csv") + " --frame ras");
-  ASSERT_EQ(ras.code, 0) << ras.err;
+  const testing::RunResult ras = centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "ras.csv") + " --frame ras");
+  ASSERT_EQ(ras.exit_code, 0) << ras.err;
   expect_same(read_centreline(dir_ / "ras.csv"), lib.centreline, 1e-9);
   // 3D Slicer markups: one curve per branch with every point.
-  const testing::Run mrk = centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "cl.mrk.json"));
-  ASSERT_EQ(mrk.code, 0) << mrk.err;
-  const nlohmann::json j = nlohmann::json::parse(testing::slurp(dir_ / "cl.mrk.json"));
+  const testing::RunResult mrk = centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "cl.mrk.json"));
+  ASSERT_EQ(mrk.exit_code, 0) << mrk.err;
+  const nlohmann::json j = nlohmann::json::parse(testing::read_all(dir_ / "cl.mrk.json"));
   ASSERT_EQ(j["markups"].size(), lib.centreline.branches.size());
   for (std::size_t k = 0; k < lib.centreline.branches.size(); ++k)
     EXPECT_EQ(j["markups"][k]["controlPoints"].size(), lib.centreline.branches[k].points.size());
 }
 
 TEST_F(CentrelineCli, ReportHoldsBranchesRadiiAndTimings) {
-  const testing::Run r = centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "cl.vtp") + " --report " + (dir_ / "r.json"));
-  ASSERT_EQ(r.code, 0) << r.err;
-  const nlohmann::json j = nlohmann::json::parse(testing::slurp(dir_ / "r.json"));
+  const testing::RunResult r = centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "cl.vtp") + " --report " + (dir_ / "r.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(testing::read_all(dir_ / "r.json"));
   EXPECT_EQ(j["format"], "endoproto-centreline-report");
   EXPECT_EQ(j["counts"]["branches"], 3);
   EXPECT_EQ(j["counts"]["bifurcations"], 1);
@@ -116,7 +116,7 @@ TEST_F(CentrelineCli, VtpOpensInVtkWithTheVmtkRadiusArray) {
     if (std::getenv("CI")) FAIL() << "python3-vtk9 missing under CI";
     GTEST_SKIP() << "no /usr/bin/python3 with vtk";
   }
-  ASSERT_EQ(centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "cl.vtp")).code, 0);
+  ASSERT_EQ(centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "cl.vtp")).exit_code, 0);
   const std::string py =
       "import json, sys, vtk\n"
       "from vtk.util.numpy_support import vtk_to_numpy\n"
@@ -129,7 +129,7 @@ TEST_F(CentrelineCli, VtpOpensInVtkWithTheVmtkRadiusArray) {
   std::ofstream(dir_ / "read.py") << py;
   const std::string cmd = "/usr/bin/python3 " + (dir_ / "read.py") + " " + (dir_ / "cl.vtp") + " > " + (dir_ / "vtk.json");
   ASSERT_EQ(std::system(cmd.c_str()), 0);
-  const nlohmann::json j = nlohmann::json::parse(testing::slurp(dir_ / "vtk.json"));
+  const nlohmann::json j = nlohmann::json::parse(testing::read_all(dir_ / "vtk.json"));
   const Centreline c = read_centreline(dir_ / "cl.vtp");
   ASSERT_EQ(j["lines"].size(), c.branches.size());
   std::vector<double> radii;
@@ -150,9 +150,9 @@ TEST_F(CentrelineCli, VtpOpensInVtkWithTheVmtkRadiusArray) {
 }
 
 TEST_F(CentrelineCli, SourceAndTargetsFromTheCommandLine) {
-  const testing::Run r = centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "cl.json") +
+  const testing::RunResult r = centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "cl.json") +
                                     " --source 0.1,0,-15 --targets '-8.6,0,12.3;7.7,0,9.2'");
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   const Centreline c = read_centreline(dir_ / "cl.json");
   ASSERT_GE(c.source_node(), 0);
   EXPECT_LT((c.nodes[c.source_node()].position_mm - Eigen::Vector3d(0.1, 0, -15)).norm(), 1e-9);
@@ -181,23 +181,23 @@ TEST_F(CentrelineCli, BadInputExitsWithOneLineAndNoOutput) {
       {(dir_ / "grid.nrrd") + " --out " + out + " --step 0", "--step"},
   };
   for (const Bad& b : cases) {
-    const testing::Run r = centreline(b.args);
-    EXPECT_NE(r.code, 0) << b.args;
+    const testing::RunResult r = centreline(b.args);
+    EXPECT_NE(r.exit_code, 0) << b.args;
     EXPECT_NE(r.err.find(b.expect), std::string::npos) << b.args << " -> " << r.err;
     EXPECT_FALSE(testing::fs::exists(out)) << b.args;
   }
 }
 
 TEST_F(CentrelineCli, CompareProgramAndScript) {
-  ASSERT_TRUE(testing::fs::exists(testing::program("endoproto-compare-centrelines")));
-  ASSERT_EQ(centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "a.vtp")).code, 0);
-  ASSERT_EQ(centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "b.csv") + " --step 0.25").code, 0);
+  ASSERT_TRUE(testing::fs::exists(testing::program_path("endoproto-compare-centrelines")));
+  ASSERT_EQ(centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "a.vtp")).exit_code, 0);
+  ASSERT_EQ(centreline((dir_ / "grid.nrrd") + " --out " + (dir_ / "b.csv") + " --step 0.25").exit_code, 0);
   // The same line at two steps: zero distance, full overlap, same topology.
-  const testing::Run r = testing::run(dir_.path(), "endoproto-compare-centrelines",
+  const testing::RunResult r = testing::run_program("endoproto-compare-centrelines",
                                       (dir_ / "a.vtp") + " " + (dir_ / "b.csv") + " --json " + (dir_ / "m.json"));
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("overlap OV 1.0000"), std::string::npos) << r.out;
-  const nlohmann::json j = nlohmann::json::parse(testing::slurp(dir_ / "m.json"));
+  const nlohmann::json j = nlohmann::json::parse(testing::read_all(dir_ / "m.json"));
   EXPECT_LT(j["a_to_b"]["max_mm"].get<double>(), 0.01);
   EXPECT_LT(j["b_to_a"]["max_mm"].get<double>(), 0.01);
   EXPECT_EQ(j["branches"]["a"], 3);
@@ -207,10 +207,10 @@ TEST_F(CentrelineCli, CompareProgramAndScript) {
   const std::string cmd = "ENDOPROTO_BIN_DIR=" + std::string(ENDOPROTO_BIN_DIR) + " " + script + " " + (dir_ / "a.vtp") +
                           " " + (dir_ / "b.csv") + " > " + (dir_ / "s.txt") + " 2>&1";
   EXPECT_EQ(std::system(cmd.c_str()), 0);
-  EXPECT_NE(testing::slurp(dir_ / "s.txt").find("overlap OV 1.0000"), std::string::npos);
+  EXPECT_NE(testing::read_all(dir_ / "s.txt").find("overlap OV 1.0000"), std::string::npos);
   // A missing file: exit 1 naming it.
-  const testing::Run bad = testing::run(dir_.path(), "endoproto-compare-centrelines", (dir_ / "none.vtp") + " " + (dir_ / "a.vtp"));
-  EXPECT_EQ(bad.code, 1);
+  const testing::RunResult bad = testing::run_program("endoproto-compare-centrelines", (dir_ / "none.vtp") + " " + (dir_ / "a.vtp"));
+  EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.err.find("none.vtp"), std::string::npos) << bad.err;
 }
 

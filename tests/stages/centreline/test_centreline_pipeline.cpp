@@ -27,17 +27,17 @@ struct Case {
 };
 
 void check_case(const Case& c, double noise) {
-  ASSERT_TRUE(testing::fs::exists(testing::program("endoproto-phantom"))) << "endoproto-phantom is not built";
-  ASSERT_TRUE(testing::fs::exists(testing::program("endoproto-devoxelise"))) << "endoproto-devoxelise is not built";
+  ASSERT_TRUE(testing::fs::exists(testing::program_path("endoproto-phantom"))) << "endoproto-phantom is not built";
+  ASSERT_TRUE(testing::fs::exists(testing::program_path("endoproto-devoxelise"))) << "endoproto-devoxelise is not built";
   const ScratchDir dir("centreline-pipeline");
-  const testing::Run ph = testing::run(dir.path(), "endoproto-phantom",
+  const testing::RunResult ph = testing::run_program("endoproto-phantom",
                                        std::string(c.phantom_args) + " --size 96,96,128 --spacing 0.5 --bias 0.1 --seed 5 --noise " +
                                            std::to_string(noise) + " --out " + (dir / "volume.mha") + " --truth " + (dir / "truth"));
-  ASSERT_EQ(ph.code, 0) << ph.err;
+  ASSERT_EQ(ph.exit_code, 0) << ph.err;
   // Lumen 1000, background 100 (the phantom's defaults): the wall is at the 550 level.
-  const testing::Run dev = testing::run(dir.path(), "endoproto-devoxelise",
+  const testing::RunResult dev = testing::run_program("endoproto-devoxelise",
                                         (dir / "volume.mha") + " --iso 550 --mesh " + (dir / "mesh.vtp") + " --grid " + (dir / "grid.nrrd"));
-  ASSERT_EQ(dev.code, 0) << dev.err;
+  ASSERT_EQ(dev.exit_code, 0) << dev.err;
   const DistanceGrid grid = read_distance_grid(dir / "grid.nrrd");
   const SurfaceMesh mesh = read_mesh(dir / "mesh.vtp");
   const Centreline truth = read_centreline(dir / "truth.vtp");

@@ -2,7 +2,6 @@
 // parsed, and every kind of bad input answered by one line naming the file and the field, exit
 // code 1, and no output (nor temporary) left in the folder.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -18,19 +17,16 @@
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/devoxelise/mesh_measures.hpp"
+#include "tests/support/process.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
 using namespace devox_test;
+using endoproto::testing::RunResult;
 
 namespace {
 
 const fs::path kExe = fs::path(ENDOPROTO_BIN_DIR) / "endoproto-devoxelise";
-
-struct CommandResult {
-  int code = -1;
-  std::string err;
-};
 
 class DevoxeliseCli : public ::testing::Test {
  protected:
@@ -44,19 +40,7 @@ class DevoxeliseCli : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  CommandResult run(const std::string& args) const {
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string cmd = kExe.string() + " " + args + " > /dev/null 2> " + err.string();
-    const int status = std::system(cmd.c_str());
-    CommandResult r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::ifstream f(err);
-    std::stringstream s;
-    s << f.rdbuf();
-    r.err = s.str();
-    fs::remove(err);
-    return r;
-  }
+  RunResult run(const std::string& args) const { return endoproto::testing::run_program("endoproto-devoxelise", args); }
 
   // Files in the folder other than the inputs the test wrote.
   std::vector<std::string> leftovers(const std::set<std::string>& inputs) const {
@@ -80,8 +64,8 @@ class DevoxeliseCli : public ::testing::Test {
 
   void expect_clean_failure(const std::string& args, const std::string& file, const std::string& field,
                             const std::set<std::string>& inputs) {
-    const CommandResult r = run(args);
-    EXPECT_EQ(r.code, 1) << args;
+    const RunResult r = run(args);
+    EXPECT_EQ(r.exit_code, 1) << args;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_NE(r.err.find(file), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(field), std::string::npos) << r.err;
@@ -96,10 +80,10 @@ class DevoxeliseCli : public ::testing::Test {
 TEST_F(DevoxeliseCli, WritesMeshGridMaskAndReportThatReadBack) {
   const fs::path in = write_sphere("sphere.mha");
   const fs::path d = dir_;
-  const CommandResult r = run(in.string() + " --inside below --iso 0 --mesh " + (d / "s.vtp").string() + " --grid " +
+  const RunResult r = run(in.string() + " --inside below --iso 0 --mesh " + (d / "s.vtp").string() + " --grid " +
                     (d / "s.nrrd").string() + " --mask " + (d / "m.nrrd").string() + " --report " +
                     (d / "r.json").string() + " --threads 2");
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(leftovers({"sphere.mha"}).size(), 4u);  // no temporaries
 
   const SurfaceMesh mesh = read_mesh(d / "s.vtp");

@@ -14,7 +14,6 @@
 #include <set>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include "formats/centreline_io/centreline_io.hpp"
@@ -22,17 +21,16 @@
 #include "formats/distance_grid_io.hpp"
 #include "stages/optimise/phantom_trajectories.hpp"
 #include "tests/stages/optimise/mechanical_fixtures.hpp"
+#include "tests/support/process.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
+using endoproto::testing::line_count;
+using endoproto::testing::read_all;
+using endoproto::testing::RunResult;
 using json = nlohmann::json;
 
 namespace {
-
-struct CliRun {
-  int exit_code;
-  std::string out, err;
-};
 
 fs::path work_dir() {
   const fs::path d = fs::current_path() / ("mechanical-cli-work-" + std::to_string(::getpid()));
@@ -40,24 +38,7 @@ fs::path work_dir() {
   return d;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-CliRun run_program(const std::string& program, const std::string& args) {
-  const fs::path exe = fs::path(ENDOPROTO_BIN_DIR) / program;
-  EXPECT_TRUE(fs::exists(exe)) << exe << " is missing: build the " << program << " target";
-  const fs::path d = work_dir();
-  const std::string cmd = "'" + exe.string() + "' " + args + " >'" + (d / "stdout").string() + "' 2>'" +
-                          (d / "stderr").string() + "'";
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(d / "stdout"), slurp(d / "stderr")};
-}
-
-CliRun run(const std::string& args) { return run_program("endoproto-optimise", args); }
+RunResult run(const std::string& args) { return endoproto::testing::run_built_program("endoproto-optimise", args); }
 
 class ScratchCleanup : public ::testing::Environment {
  public:
@@ -67,12 +48,6 @@ class ScratchCleanup : public ::testing::Environment {
   }
 };
 const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
-
-int line_count(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
@@ -119,7 +94,7 @@ const std::string kQuick = " --insertion-speed 25 --population 4 --generations 1
 std::string level1_population() {
   static const std::string path = [] {
     const fs::path d = work_dir();
-    const CliRun r = run("--level 1 --centreline " + q(phantom().centreline) +
+    const RunResult r = run("--level 1 --centreline " + q(phantom().centreline) +
                          " --population 8 --generations 2 --max-links 14" + outputs("l1"));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return (d / "l1-population.json").string();
@@ -130,7 +105,7 @@ std::string level1_population() {
 std::string level2_population() {
   static const std::string path = [] {
     const fs::path d = work_dir();
-    const CliRun r = run("--level 2 --centreline " + q(phantom().centreline) + " --init " + q(level1_population()) +
+    const RunResult r = run("--level 2 --centreline " + q(phantom().centreline) + " --init " + q(level1_population()) +
                          kQuick + " --step-duration 1" + outputs("l2"));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return (d / "l2-population.json").string();
@@ -144,12 +119,12 @@ std::vector<double> lengths_of(const json& individual) { return individual["link
 
 TEST(MechanicalCli, LevelOneStartsLevelTwoWhichStartsLevelThreeWithTheLengthsKept) {
   const fs::path d = work_dir();
-  const json p1 = json::parse(slurp(level1_population()));
-  const json p2 = json::parse(slurp(level2_population()));
-  const CliRun r3 = run("--level 3 --centreline " + q(phantom().centreline) + " --grid " + q(phantom().grid) +
+  const json p1 = json::parse(read_all(level1_population()));
+  const json p2 = json::parse(read_all(level2_population()));
+  const RunResult r3 = run("--level 3 --centreline " + q(phantom().centreline) + " --grid " + q(phantom().grid) +
                         " --init " + q(level2_population()) + kQuick + outputs("l3"));
   ASSERT_EQ(r3.exit_code, 0) << r3.err;
-  const json p3 = json::parse(slurp(d / "l3-population.json"));
+  const json p3 = json::parse(read_all(d / "l3-population.json"));
 
   // Truth: level 2's lengths table is level 1's last generation's distinct chains, best first;
   // level 3 carries it unchanged, and every candidate's lengths come from it.
@@ -167,7 +142,7 @@ TEST(MechanicalCli, LevelOneStartsLevelTwoWhichStartsLevelThreeWithTheLengthsKep
       EXPECT_NE(std::find(distinct.begin(), distinct.end(), lengths_of(ind)), distinct.end());
 
   for (const char* level : {"l2", "l3"}) {
-    const json report = json::parse(slurp(d / (std::string(level) + "-report.json")));
+    const json report = json::parse(read_all(d / (std::string(level) + "-report.json")));
     for (const char* key : {"level", "population", "generations", "evaluations", "seed", "threads", "wall_time_s",
                             "evaluations_per_s", "best", "reference", "improvement"})
       EXPECT_TRUE(report.contains(key)) << level << " " << key;
@@ -190,15 +165,15 @@ TEST(MechanicalCli, LevelOneStartsLevelTwoWhichStartsLevelThreeWithTheLengthsKep
   }
   // Level 3's initial population is level 2's last generation (best first) and the reference: its
   // first history row's best is at least level 2's best, re-scored with contact.
-  EXPECT_EQ(line_count(slurp(d / "l3-history.csv")), 3);
+  EXPECT_EQ(line_count(read_all(d / "l3-history.csv")), 3);
 }
 
 TEST(MechanicalCli, TheBestDesignReplaysInEndoprotoSimulateWithTheReportedFigures) {
   const fs::path d = work_dir();
-  const CliRun r = run("--level 3 --centreline " + q(phantom().centreline) + " --grid " + q(phantom().grid) +
+  const RunResult r = run("--level 3 --centreline " + q(phantom().centreline) + " --grid " + q(phantom().grid) +
                        " --init " + q(phantom().design) + kQuick + " --threads 2" + outputs("replay"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const json best = json::parse(slurp(d / "replay-report.json"))["best"];
+  const json best = json::parse(read_all(d / "replay-report.json"))["best"];
   ASSERT_FALSE(best["diverged"].get<bool>());
   std::ostringstream args;
   args.precision(17);
@@ -207,9 +182,9 @@ TEST(MechanicalCli, TheBestDesignReplaysInEndoprotoSimulateWithTheReportedFigure
        << best["dt_s"].get<double>() << " --depth " << best["depth_mm"].get<double>() << " --duration "
        << best["duration_s"].get<double>() << " --out " << q(d / "replay.csv") << " --report "
        << q(d / "replay-sim.json");
-  const CliRun s = run_program("endoproto-simulate", args.str());
+  const RunResult s = endoproto::testing::run_built_program("endoproto-simulate", args.str());
   ASSERT_EQ(s.exit_code, 0) << s.err;
-  const json sim = json::parse(slurp(d / "replay-sim.json"));
+  const json sim = json::parse(read_all(d / "replay-sim.json"));
   // Truth: the same model, duct, controller and steps in the other program. Same code path, so
   // equal to the last bit (compared to 1e-12 relative).
   for (const char* key : {"simulated_time_s", "steps", "reached_depth_mm", "max_contact_force_N",
@@ -223,15 +198,15 @@ TEST(MechanicalCli, TheBestDesignReplaysInEndoprotoSimulateWithTheReportedFigure
 
 TEST(MechanicalCli, TheStepExperimentOfALevelTwoBestReplaysInEndoprotoSimulate) {
   const fs::path d = work_dir();
-  const CliRun r = run("--level 2 --centreline " + q(phantom().centreline) + " --init " + q(phantom().design) +
+  const RunResult r = run("--level 2 --centreline " + q(phantom().centreline) + " --init " + q(phantom().design) +
                        kQuick + " --step-duration 1" + outputs("step"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const json best = json::parse(slurp(d / "step-report.json"))["best"];
-  const CliRun s = run_program("endoproto-simulate", "--design " + q(d / "step-best.json") +
+  const json best = json::parse(read_all(d / "step-report.json"))["best"];
+  const RunResult s = endoproto::testing::run_built_program("endoproto-simulate", "--design " + q(d / "step-best.json") +
                                                          " --step-order 10 --duration 1 --integrator semi-implicit --out " + q(d / "step.csv") +
                                                          " --report " + q(d / "step-sim.json"));
   ASSERT_EQ(s.exit_code, 0) << s.err;
-  const json sim = json::parse(slurp(d / "step-sim.json"));
+  const json sim = json::parse(read_all(d / "step-sim.json"));
   // Truth: endoproto-simulate's Figure 4 experiment on the written design; the level-2 figures
   // are the maxima over the joints (a joint never settled counts the whole duration).
   double response = 0.0, overshoot = 0.0;
@@ -252,8 +227,8 @@ TEST(MechanicalCli, ASeedGivesByteIdenticalOutputsOnOneAndTwoThreads) {
     const std::string one = "t1-" + std::to_string(level), two = "t2-" + std::to_string(level);
     ASSERT_EQ(run(common + " --threads 1" + outputs(one)).exit_code, 0);
     ASSERT_EQ(run(common + " --threads 2" + outputs(two)).exit_code, 0);
-    EXPECT_EQ(slurp(d / (one + "-best.json")), slurp(d / (two + "-best.json"))) << level;
-    EXPECT_EQ(slurp(d / (one + "-population.json")), slurp(d / (two + "-population.json"))) << level;
+    EXPECT_EQ(read_all(d / (one + "-best.json")), read_all(d / (two + "-best.json"))) << level;
+    EXPECT_EQ(read_all(d / (one + "-population.json")), read_all(d / (two + "-population.json"))) << level;
     // The history differs only in its wall-time column.
     const auto without_time = [](const std::string& csv) {
       std::string out;
@@ -262,7 +237,7 @@ TEST(MechanicalCli, ASeedGivesByteIdenticalOutputsOnOneAndTwoThreads) {
       while (std::getline(s, line)) out += line.substr(0, line.rfind(',')) + "\n";
       return out;
     };
-    EXPECT_EQ(without_time(slurp(d / (one + "-history.csv"))), without_time(slurp(d / (two + "-history.csv"))));
+    EXPECT_EQ(without_time(read_all(d / (one + "-history.csv"))), without_time(read_all(d / (two + "-history.csv"))));
   }
 }
 
@@ -270,10 +245,10 @@ TEST(MechanicalCli, BadInputIsOneLineExitOneBeforeAnyEvaluationAndLeavesNoOutput
   const fs::path d = work_dir();
   const std::string cl = " --centreline " + q(phantom().centreline);
   // A level-2 population whose genes were edited, and one whose genome points past the table.
-  json edited = json::parse(slurp(level2_population()));
+  json edited = json::parse(read_all(level2_population()));
   edited["layout"]["reals"][0]["max"] = 0.3;
   std::ofstream(d / "edited.json") << edited.dump();
-  json past = json::parse(slurp(level2_population()));
+  json past = json::parse(read_all(level2_population()));
   past["individuals"][0]["genome"]["integers"][0] = 9999;
   std::ofstream(d / "past.json") << past.dump();
   ChainDesign wide;
@@ -306,7 +281,7 @@ TEST(MechanicalCli, BadInputIsOneLineExitOneBeforeAnyEvaluationAndLeavesNoOutput
       {"--level 4" + cl, "--level: expected 1, 2 or 3 (got 4)"},
   };
   for (const Case& c : cases) {
-    const CliRun r = run(c.args + outputs("bad"));
+    const RunResult r = run(c.args + outputs("bad"));
     EXPECT_EQ(r.exit_code, 1) << c.args << "\n" << r.err;
     EXPECT_EQ(line_count(r.err), 1) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.expected), std::string::npos) << c.args << "\n" << r.err;

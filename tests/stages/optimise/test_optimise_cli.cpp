@@ -11,22 +11,20 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include "formats/chain_design.hpp"
 #include "stages/optimise/population_file.hpp"
 #include "tests/stages/optimise/optimise_fixtures.hpp"
+#include "tests/support/process.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
+using endoproto::testing::line_count;
+using endoproto::testing::read_all;
+using endoproto::testing::RunResult;
 
 namespace {
-
-struct CliRun {
-  int exit_code;
-  std::string out, err;
-};
 
 fs::path work_dir() {
   const fs::path d = fs::current_path() / ("optimise-cli-work-" + std::to_string(::getpid()));
@@ -34,31 +32,9 @@ fs::path work_dir() {
   return d;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 void write_text(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
 
-CliRun run(const std::string& args) {
-  const fs::path exe = fs::path(ENDOPROTO_BIN_DIR) / "endoproto-optimise";
-  EXPECT_TRUE(fs::exists(exe)) << exe << " is missing: build the endoproto-optimise target";
-  const fs::path d = work_dir();
-  std::string cmd = "'";
-  cmd += exe.string();
-  cmd += "' ";
-  cmd += args;
-  cmd += " >'";
-  cmd += (d / "stdout").string();
-  cmd += "' 2>'";
-  cmd += (d / "stderr").string();
-  cmd += "'";
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(d / "stdout"), slurp(d / "stderr")};
-}
+RunResult run(const std::string& args) { return endoproto::testing::run_built_program("endoproto-optimise", args); }
 
 class ScratchCleanup : public ::testing::Environment {
  public:
@@ -68,12 +44,6 @@ class ScratchCleanup : public ::testing::Environment {
   }
 };
 const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
-
-int line_count(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
 
 std::string aorta() { return "--centreline '" + endoproto::testing::shared_data("aorta-centerline.vtp") + "' --frame ras"; }
 
@@ -96,10 +66,10 @@ bool any_output(const std::string& prefix) {
 
 TEST(OptimiseCli, WritesABestDesignWithTheReportedLengthsAndItsRecords) {
   const fs::path d = work_dir();
-  const CliRun r = run("--level 1 " + aorta() + " --target-branch 0 --population 20 --generations 10 --seed 3 --threads 2" +
+  const RunResult r = run("--level 1 " + aorta() + " --target-branch 0 --population 20 --generations 10 --seed 3 --threads 2" +
                        outputs("ok"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const auto report = nlohmann::json::parse(slurp(d / "ok-report.json"));
+  const auto report = nlohmann::json::parse(read_all(d / "ok-report.json"));
   for (const char* key : {"level", "population", "generations", "evaluations", "seed", "threads", "wall_time_s",
                           "evaluations_per_s", "best"})
     EXPECT_TRUE(report.contains(key)) << key;
@@ -129,7 +99,7 @@ TEST(OptimiseCli, WritesABestDesignWithTheReportedLengthsAndItsRecords) {
   EXPECT_NEAR(report["best"]["total_length_mm"].get<double>(), total, 1e-9);
 
   // History: a header and one row per generation, the last best equal to the report's f.
-  const std::string history = slurp(d / "ok-history.csv");
+  const std::string history = read_all(d / "ok-history.csv");
   EXPECT_EQ(history.rfind("generation,best,mean,worst,diversity,evaluations,wall_time_s\n", 0), 0u);
   EXPECT_EQ(line_count(history), 12);
   const std::string last = history.substr(history.rfind('\n', history.size() - 2) + 1);
@@ -142,16 +112,16 @@ TEST(OptimiseCli, WritesABestDesignWithTheReportedLengthsAndItsRecords) {
 TEST(OptimiseCli, ASavedPopulationRestartsTheRunWhereItStopped) {
   const fs::path d = work_dir();
   ASSERT_EQ(run("--level 1 " + aorta() + " --population 16 --generations 8 --seed 5" + outputs("first")).exit_code, 0);
-  const auto first = nlohmann::json::parse(slurp(d / "first-report.json"));
-  const CliRun r = run("--level 1 " + aorta() + " --population 16 --generations 4 --seed 6 --init '" +
+  const auto first = nlohmann::json::parse(read_all(d / "first-report.json"));
+  const RunResult r = run("--level 1 " + aorta() + " --population 16 --generations 4 --seed 6 --init '" +
                        (d / "first-population.json").string() + "'" + outputs("second"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // Truth: the objective is deterministic, so the restored population's best scores what it
   // scored; with elitism the second run can only keep or improve it.
-  const std::string history = slurp(d / "second-history.csv");
+  const std::string history = read_all(d / "second-history.csv");
   const std::string row0 = history.substr(history.find('\n') + 1);
   EXPECT_EQ(std::stod(row0.substr(row0.find(',') + 1)), first["best"]["f"].get<double>());
-  const auto second = nlohmann::json::parse(slurp(d / "second-report.json"));
+  const auto second = nlohmann::json::parse(read_all(d / "second-report.json"));
   EXPECT_GE(second["best"]["f"].get<double>(), first["best"]["f"].get<double>());
 }
 
@@ -166,12 +136,12 @@ TEST(OptimiseCli, ADesignInitSeedsThePopulationAndIsTheBase) {
   base.joints.limit_deg = 40.0;
   base.name = "wide-joints";
   write_chain_design(d / "wide.json", base);
-  const CliRun r = run("--level 1 " + aorta() + " --population 10 --generations 2 --init '" + (d / "wide.json").string() +
+  const RunResult r = run("--level 1 " + aorta() + " --population 10 --generations 2 --init '" + (d / "wide.json").string() +
                        "'" + outputs("init"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const ChainDesign best = read_chain_design(d / "init-best.json");
   EXPECT_EQ(best.joints.limit_deg, 40.0);
-  const auto report = nlohmann::json::parse(slurp(d / "init-report.json"));
+  const auto report = nlohmann::json::parse(read_all(d / "init-report.json"));
   EXPECT_EQ(report["objective"]["joint_limit_deg"], 40.0);
 }
 
@@ -207,7 +177,7 @@ TEST(OptimiseCli, BadInputIsOneLineExitOneAndLeavesNoOutput) {
       {aorta() + " --grid g.nrrd", "--grid"},
   };
   for (const Case& c : cases) {
-    const CliRun r = run("--level 1 " + c.args + outputs("bad"));
+    const RunResult r = run("--level 1 " + c.args + outputs("bad"));
     EXPECT_EQ(r.exit_code, 1) << c.args << "\n" << r.err;
     EXPECT_EQ(line_count(r.err), 1) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.expected), std::string::npos) << c.args << "\n" << r.err;
@@ -220,12 +190,12 @@ TEST(OptimiseCli, UsageErrorsExitTwoWithOneLine) {
   // exclude each other, are usage errors.
   for (const std::string args : {aorta() + " --target-branch 0 --target 1,2,3", aorta() + " --no-such-flag",
                                  aorta() + " --population many"}) {
-    const CliRun r = run("--level 1 " + args + outputs("usage"));
+    const RunResult r = run("--level 1 " + args + outputs("usage"));
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.err;
     EXPECT_EQ(line_count(r.err), 1) << args << "\n" << r.err;
     EXPECT_FALSE(any_output("usage")) << args;
   }
-  const CliRun v = run("--version");
+  const RunResult v = run("--version");
   EXPECT_EQ(v.exit_code, 0);
   EXPECT_EQ(v.out.rfind("endoproto-optimise ", 0), 0u) << v.out;
 }

@@ -7,7 +7,6 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 #include <unistd.h>
 #include <vector>
 
@@ -16,16 +15,15 @@
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/phantom/phantom.hpp"
+#include "tests/support/process.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
+using endoproto::testing::line_count;
+using endoproto::testing::read_all;
+using endoproto::testing::RunResult;
 
 namespace {
-
-struct CliRun {
-  int exit_code;
-  std::string out, err;
-};
 
 fs::path work_dir() {
   const fs::path d = fs::current_path() / ("phantom-cli-work-" + std::to_string(::getpid()));
@@ -33,30 +31,7 @@ fs::path work_dir() {
   return d;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-CliRun run(const std::string& args) {
-  const fs::path exe = fs::path(ENDOPROTO_BIN_DIR) / "endoproto-phantom";
-  EXPECT_TRUE(fs::exists(exe)) << exe << " is missing: build the endoproto-phantom target";
-  const fs::path d = work_dir();
-  // Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string.
-  std::string cmd = "'";
-  cmd += exe.string();
-  cmd += "' ";
-  cmd += args;
-  cmd += " >'";
-  cmd += (d / "stdout").string();
-  cmd += "' 2>'";
-  cmd += (d / "stderr").string();
-  cmd += "'";
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(d / "stdout"), slurp(d / "stderr")};
-}
+RunResult run(const std::string& args) { return endoproto::testing::run_built_program("endoproto-phantom", args); }
 
 // Removes the scratch folder once every test has run.
 class ScratchCleanup : public ::testing::Environment {
@@ -68,19 +43,13 @@ class ScratchCleanup : public ::testing::Environment {
 };
 const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
-int line_count(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
-
 }  // namespace
 
 TEST(PhantomCli, WrittenVolumeAndTruthEqualTheInMemoryPhantom) {
   // Truth: make_phantom with the same parameters. MetaImage float32 is lossless (exact voxels);
   // the truth CSV/VTP round trip keeps positions and radii within 1e-6 mm.
   const fs::path d = work_dir();
-  const CliRun r = run("--shape y-bifurcation --size 64,56,72 --spacing 0.5,0.6,0.7 --radius 3 --radius2 2.5 "
+  const RunResult r = run("--shape y-bifurcation --size 64,56,72 --spacing 0.5,0.6,0.7 --radius 3 --radius2 2.5 "
                     "--radius3 2 --noise 12 --bias 0.15 --seed 9 --out '" + (d / "y.mha").string() +
                     "' --truth '" + (d / "y-truth").string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -122,10 +91,10 @@ TEST(PhantomCli, RasTruthIsTheLpsTruthWithXAndYFlipped) {
   // Truth: (x, y, z)_RAS = (-x, -y, z)_LPS; the CSV records its frame, so read back as RAS file
   // content and compared with the in-memory LPS truth (tolerance 1e-6 mm).
   const fs::path d = work_dir();
-  const CliRun r = run("--shape taper --size 40 --radius 3 --radius2 2 --noise 0 --frame ras --out '" +
+  const RunResult r = run("--shape taper --size 40 --radius 3 --radius2 2 --noise 0 --frame ras --out '" +
                     (d / "t.nrrd").string() + "' --truth '" + (d / "t-truth").string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string csv = slurp(d / "t-truth.csv");
+  const std::string csv = read_all(d / "t-truth.csv");
   EXPECT_NE(csv.find("RAS"), std::string::npos);
   PhantomParams p;
   p.shape = PhantomShape::Taper;
@@ -157,7 +126,7 @@ TEST(PhantomCli, RasTruthIsTheLpsTruthWithXAndYFlipped) {
 TEST(PhantomCli, SlicesAreTheUInt16Phantom) {
   // Truth: the uint16 in-memory phantom; 16-bit PNG slices are lossless (exact voxels).
   const fs::path d = work_dir();
-  const CliRun r = run("--shape s-tube --size 48,40,44 --radius 2.5 --noise 10 --slices --out '" +
+  const RunResult r = run("--shape s-tube --size 48,40,44 --radius 2.5 --noise 10 --slices --out '" +
                     (d / "slices").string() + "' --truth '" + (d / "s-truth").string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   PhantomParams p;
@@ -182,7 +151,7 @@ TEST(PhantomCli, EveryPresetRuns) {
     if (e.path().extension() != ".ini") continue;
     ++presets;
     const std::string name = e.path().stem().string();
-    const CliRun r = run("--config '" + e.path().string() + "' --out '" + (d / (name + ".nii.gz")).string() +
+    const RunResult r = run("--config '" + e.path().string() + "' --out '" + (d / (name + ".nii.gz")).string() +
                       "' --truth '" + (d / (name + "-truth")).string() + "'");
     ASSERT_EQ(r.exit_code, 0) << name << ": " << r.err;
     const Centreline c = read_centreline(d / (name + "-truth.csv"));
@@ -194,7 +163,7 @@ TEST(PhantomCli, EveryPresetRuns) {
 }
 
 TEST(PhantomCli, HelpShowsEveryOptionWithDefaultAndUnit) {
-  const CliRun r = run("--help");
+  const RunResult r = run("--help");
   EXPECT_EQ(r.exit_code, 0);
   for (const char* s : {"--shape", "--out", "--truth", "--size", "--spacing", "--radius", "--radius2", "--radius3",
                         "--noise", "--bias", "--pv-sigma", "--seed", "--type", "--frame", "--slices", "(mm)",
@@ -214,7 +183,7 @@ TEST(PhantomCli, ErrorsAreOneLineNamingTheOptionWithTheContractsExitCode) {
                         Case{"--shape taper --slices --type float32" + outs, "--slices", 2},
                         Case{"--shape taper --frame xyz" + outs, "--frame", 2},
                         Case{"--shape helix --spacing 0.5,abc,1" + outs, "--spacing", 2}}) {
-    const CliRun r = run(c.args);
+    const RunResult r = run(c.args);
     EXPECT_EQ(r.exit_code, c.code) << c.args;
     EXPECT_EQ(line_count(r.err), 1) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.args << "\n" << r.err;
@@ -227,10 +196,10 @@ TEST(PhantomCli, LogJsonRecordsStartOutputsAndEnd) {
   // event with the argv, an output event per file written, an end event with the exit code.
   const fs::path d = work_dir();
   const fs::path log = d / "events.jsonl";
-  const CliRun ok = run("--shape taper --size 32 --out '" + (d / "t.mha").string() + "' --truth '" +
+  const RunResult ok = run("--shape taper --size 32 --out '" + (d / "t.mha").string() + "' --truth '" +
                         (d / "t").string() + "' --log-json '" + log.string() + "'");
   ASSERT_EQ(ok.exit_code, 0) << ok.err;
-  const CliRun bad = run("--shape helix --size 16 --out '" + (d / "h.mha").string() + "' --truth '" +
+  const RunResult bad = run("--shape helix --size 16 --out '" + (d / "h.mha").string() + "' --truth '" +
                          (d / "h").string() + "' --log-json '" + log.string() + "'");
   ASSERT_EQ(bad.exit_code, 1);
   std::ifstream in(log);

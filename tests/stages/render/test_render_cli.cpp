@@ -3,7 +3,6 @@
 // snapshots of a trajectory (one file, or a folder for several times), and the refused flag
 // combinations (exit 2) and failures (exit 1, one line, no picture).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <opencv2/core.hpp>
@@ -24,24 +23,14 @@
 #include "stages/render/overview.hpp"
 #include "stages/render/overview_legend.hpp"
 #include "stages/render/overview_scene.hpp"
+#include "tests/support/process.hpp"
 
 using namespace endoproto;
 using namespace endoproto::render;
+using endoproto::testing::RunResult;
 namespace fs = std::filesystem;
 
 namespace {
-
-struct Outcome {
-  int code = -1;
-  std::string err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
 
 class Scratch {
  public:
@@ -56,13 +45,7 @@ class Scratch {
     fs::remove_all(path_, ec);
   }
   std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-  Outcome run(const std::string& args) const {
-    const std::string err = *this / "stderr.txt";
-    const std::string cmd = (fs::path(ENDOPROTO_BIN_DIR) / "endoproto-render").string() + " " + args +
-                            " > " + (*this / "stdout.txt") + " 2> " + err;
-    const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(err)};
-  }
+  RunResult run(const std::string& args) const { return endoproto::testing::run_program("endoproto-render", args); }
 
  private:
   fs::path path_;
@@ -110,10 +93,10 @@ TEST(RenderCli, OverviewShowsTheCentrelineWhereItsProjectionFallsWithAColourBar)
   const Scratch dir;
   const Phantom ph;
   ph.write(dir);
-  const Outcome r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "cl.vtp") +
+  const RunResult r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "cl.vtp") +
                         " --view overview --from anterior --size 480x360 --wall-opacity 0 --out " +
                         (dir / "overview.png") + " --quiet");
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   const cv::Mat img = cv::imread(dir / "overview.png", cv::IMREAD_COLOR);
   ASSERT_EQ(img.cols, 480);
   ASSERT_EQ(img.rows, 360);
@@ -163,31 +146,31 @@ TEST(RenderCli, ChainSnapshotsAtTheRequestedTimes) {
   const std::string common = "--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "cl.vtp") +
                              " --trajectory " + (dir / "traj.csv") + " --design " + (dir / "design.json") +
                              " --view overview --size 320x240 --quiet";
-  Outcome r = dir.run(common + " --at 0.5,1 --out " + (dir / "snaps"));
-  ASSERT_EQ(r.code, 0) << r.err;
+  RunResult r = dir.run(common + " --at 0.5,1 --out " + (dir / "snaps"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   const cv::Mat s0 = cv::imread(dir / "snaps/snapshot_000.png"), s1 = cv::imread(dir / "snaps/snapshot_001.png");
   ASSERT_FALSE(s0.empty());
   ASSERT_FALSE(s1.empty());
   EXPECT_EQ(s0.cols, 320);
   EXPECT_GT(cv::norm(s0, s1, cv::NORM_L1), 0.0);
   r = dir.run(common + " --at 1 --out " + (dir / "one.png"));
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   const cv::Mat one = cv::imread(dir / "one.png");
   ASSERT_FALSE(one.empty());
   EXPECT_EQ(cv::norm(one, s1, cv::NORM_L1), 0.0);  // the same sample, the same framing from another call
   // Several times into one file: side by side in one picture of the size asked for.
   r = dir.run(common + " --at 0,0.5,1 --out " + (dir / "strip.png"));
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   const cv::Mat strip = cv::imread(dir / "strip.png");
   EXPECT_EQ(strip.cols, 320);
   EXPECT_EQ(strip.rows, 240);
   // A time after the end shows the final state; one before the start is refused: exit 1, one
   // line naming the trajectory, no picture.
   r = dir.run(common + " --at 5 --out " + (dir / "late.png"));
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(cv::norm(cv::imread(dir / "late.png"), s1, cv::NORM_L1), 0.0);
   r = dir.run(common + " --at -1 --out " + (dir / "early.png"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("traj.csv"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_FALSE(fs::exists(dir / "early.png"));
@@ -198,12 +181,12 @@ TEST(RenderCli, RefusesFlagsOfTheOtherView) {
   const Phantom ph;
   ph.write(dir);
   const std::string base = "--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "cl.vtp");
-  EXPECT_EQ(dir.run(base + " --view overview --fov 60 --out " + (dir / "a.png")).code, 2);
-  EXPECT_EQ(dir.run(base + " --view overview --at 1 --out " + (dir / "a.png")).code, 2);
-  EXPECT_EQ(dir.run(base + " --view overview --out " + (dir / "a.mp4")).code, 2);
-  EXPECT_EQ(dir.run(base + " --view overview --from front --out " + (dir / "a.png")).code, 2);
-  EXPECT_EQ(dir.run(base + " --from left --out " + (dir / "frames")).code, 2);
-  EXPECT_EQ(dir.run(base + " --view overview --range 3,1 --out " + (dir / "a.png")).code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --fov 60 --out " + (dir / "a.png")).exit_code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --at 1 --out " + (dir / "a.png")).exit_code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --out " + (dir / "a.mp4")).exit_code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --from front --out " + (dir / "a.png")).exit_code, 2);
+  EXPECT_EQ(dir.run(base + " --from left --out " + (dir / "frames")).exit_code, 2);
+  EXPECT_EQ(dir.run(base + " --view overview --range 3,1 --out " + (dir / "a.png")).exit_code, 2);
   EXPECT_FALSE(fs::exists(dir / "a.png"));
   EXPECT_FALSE(fs::exists(dir / "frames"));
 }

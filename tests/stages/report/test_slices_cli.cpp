@@ -15,30 +15,15 @@
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "tests/stages/report/report_test_support.hpp"
+#include "tests/support/process.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
+using endoproto::testing::RunResult;
 
 namespace {
 
-struct CliRun {
-  int code = -1;
-  std::string err;
-};
-
-CliRun run(const fs::path& dir, const std::string& args) {
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = (fs::path(ENDOPROTO_BIN_DIR) / "endoproto-slices").string() + " " + args + " > /dev/null 2> " +
-                          err.string();
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream f(err);
-  std::stringstream s;
-  s << f.rdbuf();
-  r.err = s.str();
-  return r;
-}
+RunResult run(const std::string& args) { return endoproto::testing::run_program("endoproto-slices", args); }
 
 class SlicesCli : public ::testing::Test {
  protected:
@@ -73,9 +58,9 @@ class SlicesCli : public ::testing::Test {
 }  // namespace
 
 TEST_F(SlicesCli, WritesThreePlanesPerPointAndAManifest) {
-  const CliRun r = run(dir, p("volume.mha") + " --mask " + p("mask.nrrd") + " --centreline " + p("cl.vtp") +
+  const RunResult r = run(p("volume.mha") + " --mask " + p("mask.nrrd") + " --centreline " + p("cl.vtp") +
                              " --points 'source;arc:0.5;1,-1,2' --size 200 --out " + p("slices"));
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream f(dir / "slices" / "slices.json");
   const nlohmann::json m = nlohmann::json::parse(f);
   ASSERT_EQ(m["slices"].size(), 9u);
@@ -96,17 +81,17 @@ TEST_F(SlicesCli, WritesThreePlanesPerPointAndAManifest) {
 }
 
 TEST_F(SlicesCli, UsageErrorsExitTwoFailuresExitOneWithoutManifest) {
-  CliRun r = run(dir, p("volume.mha") + " --planes axial,oblique --out " + p("a"));
-  EXPECT_EQ(r.code, 2) << r.err;
+  RunResult r = run(p("volume.mha") + " --planes axial,oblique --out " + p("a"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_NE(r.err.find("oblique"), std::string::npos) << r.err;
-  r = run(dir, p("volume.mha") + " --points source --out " + p("b"));
-  EXPECT_EQ(r.code, 2) << r.err;
-  r = run(dir, p("volume.mha") + " --window 5,1 --out " + p("c"));
-  EXPECT_EQ(r.code, 2) << r.err;
-  r = run(dir, p("volume.mha") + " --no-such-flag --out " + p("d"));
-  EXPECT_EQ(r.code, 2) << r.err;
-  r = run(dir, p("missing.mha") + " --points 0,0,0 --out " + p("e"));
-  EXPECT_EQ(r.code, 1) << r.err;
+  r = run(p("volume.mha") + " --points source --out " + p("b"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  r = run(p("volume.mha") + " --window 5,1 --out " + p("c"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  r = run(p("volume.mha") + " --no-such-flag --out " + p("d"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  r = run(p("missing.mha") + " --points 0,0,0 --out " + p("e"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
   EXPECT_NE(r.err.find("missing.mha"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_FALSE(fs::exists(dir / "e" / "slices.json"));

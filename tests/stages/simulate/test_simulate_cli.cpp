@@ -15,13 +15,14 @@
 #include "formats/distance_grid_io.hpp"
 #include "formats/trajectory_io.hpp"
 #include "formats/vtk/polydata.hpp"
+#include "tests/support/process.hpp"
 
 using namespace endoproto;
+using endoproto::testing::RunResult;
 namespace fs = std::filesystem;
 
 namespace {
 
-const fs::path kBin = fs::path(ENDOPROTO_BIN_DIR) / "endoproto-simulate";
 
 fs::path work_dir() {
   const fs::path d = fs::temp_directory_path() / "endoproto-test-simulate-cli";
@@ -29,20 +30,7 @@ fs::path work_dir() {
   return d;
 }
 
-struct CliRun {
-  int code;
-  std::string err;
-};
-
-CliRun run(const std::string& args) {
-  const fs::path err = work_dir() / "stderr.txt";
-  const std::string cmd = kBin.string() + " " + args + " 2> " + err.string();
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(err);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WEXITSTATUS(status), ss.str()};
-}
+RunResult run(const std::string& args) { return endoproto::testing::run_program("endoproto-simulate", args); }
 
 fs::path write_design(const std::string& name, std::vector<double> lengths) {
   ChainDesign d;
@@ -87,9 +75,9 @@ TEST(SimulateCli, StepOrderWritesTrajectoryAndReport) {
   const fs::path out = work_dir() / "step.csv", report = work_dir() / "step.json";
   fs::remove(out);
   fs::remove(report);
-  const CliRun r = run("--design " + design.string() + " --step-order 5 --duration 0.5 --out " +
+  const RunResult r = run("--design " + design.string() + " --step-order 5 --duration 0.5 --out " +
                     out.string() + " --report " + report.string());
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   const ChainTrajectory t = read_trajectory_csv(out);
   EXPECT_EQ(t.links, 3);
   EXPECT_NEAR(t.time_s.back(), 0.5, 1e-9);
@@ -114,10 +102,10 @@ TEST(SimulateCli, PassiveRunInAStraightTubeAdvancesWithoutContact) {
   const fs::path grid = work_dir() / "tube.mha", cl = work_dir() / "tube-cl.json";
   write_tube(grid, cl, 0.0);
   const fs::path out = work_dir() / "tube.csv", report = work_dir() / "tube-report.json";
-  const CliRun r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+  const RunResult r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
                     design.string() + " --controller passive --insertion-speed 10 --duration 1 --out " +
                     out.string() + " --report " + report.string());
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream in(report);
   const nlohmann::json j = nlohmann::json::parse(in);
   // Truth: s = v (t - T_ramp / 2) after the 0.05 s half-cosine ramp; tolerance 1e-6 mm.
@@ -131,10 +119,10 @@ TEST(SimulateCli, PassiveRunInAStraightTubeAdvancesWithoutContact) {
   EXPECT_FALSE(j["reached_target"].get<bool>());
 
   // --depth stops the run once reached.
-  const CliRun r2 = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+  const RunResult r2 = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
                      design.string() + " --insertion-speed 10 --depth 5 --duration 2 --out " +
                      out.string() + " --report " + report.string());
-  ASSERT_EQ(r2.code, 0) << r2.err;
+  ASSERT_EQ(r2.exit_code, 0) << r2.err;
   std::ifstream in2(report);
   const nlohmann::json j2 = nlohmann::json::parse(in2);
   EXPECT_TRUE(j2["reached_target"].get<bool>());
@@ -148,8 +136,8 @@ TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
   auto expect_refused = [&](const std::string& args, const std::string& needle) {
     fs::remove(out);
     fs::remove(report);
-    const CliRun r = run(args + " --out " + out.string() + " --report " + report.string());
-    EXPECT_EQ(r.code, 1) << args;
+    const RunResult r = run(args + " --out " + out.string() + " --report " + report.string());
+    EXPECT_EQ(r.exit_code, 1) << args;
     EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_FALSE(fs::exists(out));
@@ -169,9 +157,9 @@ TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
   // The same chain pushed only 40 mm in (the rest stays in the introducer) fits.
   {
     const fs::path out = work_dir() / "long-shallow.csv";
-    const CliRun r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+    const RunResult r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
                          long_design.string() + " --depth 40 --duration 0.02 --out " + out.string());
-    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(r.exit_code, 0) << r.err;
     EXPECT_TRUE(fs::exists(out));
   }
   // A centreline 5 mm off axis lies outside the 4 mm lumen.
@@ -182,8 +170,8 @@ TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
                      ok_design.string(), "outside the grid's lumen");
   expect_refused("--design " + ok_design.string(), "--grid");
   // Usage errors (unknown flag) exit 2 under the shared command-line contract.
-  const CliRun usage = run("--design " + ok_design.string() + " --step-order 5 --no-such-flag --out " + out.string());
-  EXPECT_EQ(usage.code, 2) << usage.err;
+  const RunResult usage = run("--design " + ok_design.string() + " --step-order 5 --no-such-flag --out " + out.string());
+  EXPECT_EQ(usage.exit_code, 2) << usage.err;
   EXPECT_FALSE(fs::exists(out));
 }
 
@@ -196,10 +184,10 @@ TEST(SimulateCli, VtpTrajectoryAndSnapshotsOfAStraightPush) {
   write_tube(grid, cl, 0.0);
   const fs::path out = work_dir() / "push.vtp", frames = work_dir() / "push-frames";
   fs::remove_all(frames);
-  const CliRun r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+  const RunResult r = run("--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
                        design.string() + " --insertion-speed 10 --duration 0.5 --out " + out.string() +
                        " --frames " + frames.string());
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
   const vtk::PolyData d = vtk::read_vtp(out);
   const auto& ins = d.cell_data.at("insertion_mm").values;
   const std::size_t samples = d.points.size() / 4;
