@@ -14,8 +14,8 @@ SLICE_POINTS := source;bifurcations;arc:0.8
 # 10 links of 5 mm: each 80 mm path from the source holds the chain (the default 186 mm design
 # is for the whole aorta and iliac arteries, longer than this scan).
 DESIGN := $(TOP)/samples/designs/short-10-links.json
-CONTROLLERS := passive follow
-SIM_ARGS := --duration 6 --insertion-speed 8 --integrator semi-implicit --dt 2e-4
+CONTROLLERS := passive follow agents
+SIM_ARGS := --duration 6 --insertion-speed 8
 ENDOSCOPE_EVERY := 50
 LEVELS := 1
 # The inspection target: 10 mm into the iliac branch towards patient right (45 mm from the source).

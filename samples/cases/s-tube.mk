@@ -5,9 +5,8 @@ PHANTOM_ARGS := --shape s-tube --size 96,96,128 --spacing 0.5 --radius 4 --noise
 SLICE_POINTS := arc:0.15;arc:0.5
 # 10 links of 5 mm: the 72 mm duct holds the chain (the default design is 186 mm long).
 DESIGN := $(TOP)/samples/designs/short-10-links.json
-CONTROLLERS := passive follow
-# Light 5 mm links: the semi-implicit integrator takes 10 times the explicit stable step.
-SIM_ARGS := --duration 4 --insertion-speed 8 --integrator semi-implicit --dt 2e-4
+CONTROLLERS := passive follow agents
+SIM_ARGS := --duration 4 --insertion-speed 8
 ENDOSCOPE_EVERY := 50
 LEVELS := 1
 # The inspection target: the duct axis 45 mm from the source, between the two bends, so that the

@@ -4,8 +4,8 @@ PHANTOM_ARGS := --shape y-bifurcation --size 128,128,160 --spacing 0.5 --radius 
 SLICE_POINTS := source;bifurcations;arc:0.75
 # 10 links of 5 mm: each 92 mm path from the source holds the chain.
 DESIGN := $(TOP)/samples/designs/short-10-links.json
-CONTROLLERS := passive follow
-SIM_ARGS := --duration 6 --insertion-speed 8 --integrator semi-implicit --dt 2e-4
+CONTROLLERS := passive follow agents
+SIM_ARGS := --duration 6 --insertion-speed 8
 ENDOSCOPE_EVERY := 50
 LEVELS := 1
 # The inspection target: 25 mm into the 4 mm branch (65 mm from the source).

@@ -18,6 +18,9 @@ ChainData::ChainData(const ChainModel& model) {
   u.assign(nb, 0.0);
   f_ext.assign(nb, Vec6::Zero());
   Ic.assign(nb, Mat6::Zero());
+  K_ext.assign(nb, Mat6::Zero());
+  D_ext.assign(nb, Mat6::Zero());
+  ext_linearised.assign(nb, 0);
   qdd = Eigen::VectorXd::Zero(model.dofs());
   tau = Eigen::VectorXd::Zero(model.dofs());
   M = Eigen::MatrixXd::Zero(model.dofs(), model.dofs());

@@ -26,6 +26,13 @@ struct ChainData {
   std::vector<double> D, u;
   std::vector<Vec6> f_ext;          // external spatial force on each body (body frame), input
   std::vector<Mat6> Ic;             // composite inertia (CRBA)
+  // Linearisation of f_ext for the implicit integrator, filled by the force models (contact,
+  // self-collision) when linearise_ext is set: a body displacement dx and velocity change dv
+  // (spatial motion vectors, body frame) change its f_ext by -K_ext dx - D_ext dv. Symmetric
+  // positive semi-definite; each force model adds its terms as if the other bodies stood still.
+  std::vector<Mat6> K_ext, D_ext;
+  std::vector<char> ext_linearised;  // N + 1: set by a force model that added to K_ext or D_ext
+  bool linearise_ext = false;
 
   Eigen::VectorXd qdd;  // output of forward dynamics
   Eigen::VectorXd tau;  // output of inverse dynamics; joint 0's actuation force under ABA with

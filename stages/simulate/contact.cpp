@@ -46,23 +46,43 @@ void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& gri
   const Vec3 v_world = R * v_local;
   const double delta_dot = n_out.dot(v_world);
 
-  double fn = 0.0;
+  double fn = 0.0, dfn_ddelta = 0.0, dfn_ddelta_dot = 0.0;
   if (params.law == ContactLaw::KelvinVoigt) {
     fn = params.stiffness_N_m * delta + params.damping_Ns_m * delta_dot;
+    dfn_ddelta = params.stiffness_N_m;
+    dfn_ddelta_dot = params.damping_Ns_m;
   } else {
-    fn = params.stiffness_N_m * std::pow(delta, params.hunt_crossley_exponent) *
-         (1.0 + 1.5 * params.hunt_crossley_alpha_s_m * delta_dot);
+    const double p = params.hunt_crossley_exponent, a = 1.5 * params.hunt_crossley_alpha_s_m;
+    const double kdp = params.stiffness_N_m * std::pow(delta, p);
+    fn = kdp * (1.0 + a * delta_dot);
+    dfn_ddelta = p * kdp / delta * (1.0 + a * delta_dot);
+    dfn_ddelta_dot = kdp * a;
   }
   if (!(fn > 0.0)) return;  // the wall never pulls
   Vec3 F = -fn * n_out;
-  if (params.friction_coefficient > 0.0) {
-    const Vec3 vt = v_world - delta_dot * n_out;
-    const double eps = params.friction_regularisation_m_s;
-    F -= params.friction_coefficient * fn * vt / std::sqrt(vt.squaredNorm() + eps * eps);
-  }
+  const Vec3 vt = v_world - delta_dot * n_out;
+  const double eps = params.friction_regularisation_m_s;
+  const double speed_t = std::sqrt(vt.squaredNorm() + eps * eps);
+  if (params.friction_coefficient > 0.0) F -= params.friction_coefficient * fn * vt / speed_t;
   const Vec3 F_local = R.transpose() * F;
   data.f_ext[ip.body].head<3>() += ip.local_m.cross(F_local);
   data.f_ext[ip.body].tail<3>() += F_local;
+  if (data.linearise_ext) {
+    // Normal: dF = -(dfn/ddelta n n^T) dx - (dfn/ddelta_dot n n^T) dv. Friction at a fixed normal
+    // force: dF_t = -mu fn (P / s - v_t v_t^T / s^3) dv with P = 1 - n n^T, s = sqrt(|v_t|^2 +
+    // eps^2), positive semi-definite (its smallest eigenvalue is mu fn eps^2 / s^3 along v_t).
+    const Vec3 n_local = R.transpose() * n_out;
+    data.ext_linearised[ip.body] = 1;
+    add_rank_one_point_matrix(data.K_ext[ip.body], ip.local_m, n_local, std::max(0.0, dfn_ddelta));
+    add_rank_one_point_matrix(data.D_ext[ip.body], ip.local_m, n_local, std::max(0.0, dfn_ddelta_dot));
+    if (params.friction_coefficient > 0.0) {
+      const Vec3 vt_local = R.transpose() * vt;
+      const double mu_fn = params.friction_coefficient * fn;
+      const Mat3 A = mu_fn * ((Mat3::Identity() - n_local * n_local.transpose()) / speed_t -
+                              vt_local * vt_local.transpose() / (speed_t * speed_t * speed_t));
+      data.D_ext[ip.body] += point_matrix_to_body(ip.local_m, A);
+    }
+  }
 
   ++s.active_points;
   s.total_normal_force_N += fn;
@@ -79,7 +99,7 @@ void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& gri
 
 void accumulate_contact_forces(const ChainModel& model, ChainData& data, const DistanceGrid& grid,
                                const std::vector<InteractionPoint>& points,
-                               const ContactParams& params, ContactSummary& s) {
+                               const ContactParams& params, ContactSummary& s, ContactCache* cache) {
   s.total_normal_force_N = 0.0;
   s.max_normal_force_N = 0.0;
   s.max_penetration_m = 0.0;
@@ -89,12 +109,25 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
   s.body_normal_force_N.assign(static_cast<size_t>(model.dofs()), 0.0);
   s.body_normal_force_local_N.assign(static_cast<size_t>(model.dofs()), Vec3::Zero());
   const double margin_m = params.broad_phase_margin_mm * 1e-3;
-  // True when the sphere (centre c, radius rho, metres) is wholly behind the entry plane or
-  // proved inside the lumen by one sample.
-  auto clear = [&](const Vec3& c, double rho) {
+  // Cache slots: a ring by the index of its first point, a link after all points by its body.
+  if (cache && cache->slack_m.size() != points.size() + static_cast<std::size_t>(model.dofs())) {
+    cache->slack_m.assign(points.size() + static_cast<std::size_t>(model.dofs()), 0.0);
+    cache->centre_m.assign(cache->slack_m.size(), Vec3::Zero());
+  }
+  // True when the sphere (centre c, radius rho, metres) is wholly behind the entry plane, or
+  // proved inside the lumen by one sample or by the cache (slot k).
+  auto clear = [&](const Vec3& c, double rho, std::size_t k) {
     if ((c - params.entry_point_m).dot(params.entry_direction) < -rho) return true;
+    if (cache) {
+      if (cache->slack_m[k] > 0.0 && (c - cache->centre_m[k]).norm() < cache->slack_m[k]) return true;
+    }
     ++s.grid_samples;
-    return grid.distance(c * 1000.0, GridInterpolation::Trilinear) * 1e-3 < -(rho + margin_m);
+    const double slack = -(grid.distance(c * 1000.0, GridInterpolation::Trilinear) * 1e-3 + rho + margin_m);
+    if (cache) {
+      cache->slack_m[k] = slack;
+      cache->centre_m[k] = c;
+    }
+    return slack > 0.0;
   };
   const std::size_t n = points.size();
   int link_body = -1;
@@ -106,7 +139,7 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
       if (body != link_body) {
         link_body = body;
         const double half = 0.5 * model.length_m[body];
-        if (clear(data.world_p[body] + R.col(2) * half, half + model.link_radius_m)) {
+        if (clear(data.world_p[body] + R.col(2) * half, half + model.link_radius_m, n + static_cast<std::size_t>(body))) {
           while (i < n && points[i].body == body) ++i;
           continue;
         }
@@ -118,7 +151,7 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
         ++end;
       }
       if (end - i > 1 &&
-          clear(data.world_p[body] + R.col(2) * first.local_m.z(), rho)) {
+          clear(data.world_p[body] + R.col(2) * first.local_m.z(), rho, i)) {
         i = end;
         continue;
       }

@@ -69,12 +69,24 @@ struct ContactSummary {
   long grid_samples = 0;  // samples taken by the last call (broad and narrow phase)
 };
 
+// Broad-phase memory across calls, one per simulation: for each link sphere and ring sphere,
+// the centre where one sample last proved it clear and the slack it had then,
+// -(phi(c) + rho + margin). A later call skips the sample while the centre has moved less than
+// that slack: the true distance is 1-Lipschitz, so the proof still holds with the same margin.
+// The forces are those of the uncached broad phase; only the samples taken differ.
+struct ContactCache {
+  std::vector<Vec3> centre_m;   // world, m
+  std::vector<double> slack_m;  // <= 0: nothing proved
+};
+
 // Adds each point's contact force to data.f_ext (body frames) and fills `summary`. Needs
 // forward_kinematics for world poses and body velocities. Allocates nothing once
 // summary.body_normal_force_N has its size. Points of one ring must be consecutive (as
 // make_interaction_points lays them out) for the broad phase to group them.
+// With a cache (sized on its first use), the broad phase reuses earlier proofs.
 void accumulate_contact_forces(const ChainModel& model, ChainData& data, const DistanceGrid& grid,
                                const std::vector<InteractionPoint>& points,
-                               const ContactParams& params, ContactSummary& summary);
+                               const ContactParams& params, ContactSummary& summary,
+                               ContactCache* cache = nullptr);
 
 }  // namespace endoproto::sim

@@ -11,11 +11,12 @@
 namespace endoproto::sim {
 
 DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushed_length_mm,
-                     std::string_view where) {
+                     double link_radius_mm, std::string_view where) {
   const int src = c.source_node();
   if (src < 0) fail(where, "nodes", "the centreline has no source node");
   DuctEntry e;
   bool found = false;
+  std::size_t entry_branch = 0;
   // A centreline ends on the duct's openings, where the lumen meets the grid's border or a cap:
   // its end points lie on the wall within the interpolation's error, a fraction of a voxel.
   const auto& h = grid.geometry.spacing_mm;
@@ -34,11 +35,24 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
       e.source_mm = br.points.front().position_mm;
       e.tangent = br.points.front().tangent;
       found = true;
+      entry_branch = b;
     }
   }
   if (!found || !(e.tangent.norm() > 0.5))
     fail(where, "branches", "no branch leaves the source with a defined tangent");
   e.tangent.normalize();
+  const double clearance_mm = link_radius_mm + kEntryClearanceMarginMm;
+  bool cleared = false;
+  for (const CentrelinePoint& p : c.branches[entry_branch].points)
+    if (grid.distance(p.position_mm) <= -clearance_mm) {
+      e.introducer_depth_mm = std::max(0.0, (p.position_mm - e.source_mm).dot(e.tangent));
+      cleared = true;
+      break;
+    }
+  if (!cleared)
+    fail(where, "branches[" + std::to_string(entry_branch) + "]",
+         "the duct never clears the chain's radius plus " + std::to_string(kEntryClearanceMarginMm) +
+             " mm along the branch leaving the source: narrower than the chain at its entry");
   if (pushed_length_mm > e.longest_path_mm)
     fail(where, "links", "the run pushes " + std::to_string(pushed_length_mm) +
                              " mm of chain past the entry, longer than the longest path of the duct from its source (" +
@@ -59,7 +73,7 @@ void place_at_entry(SimulationModel& model, const DuctEntry& entry) {
   double length_m = 0.0;
   for (double l : model.chain.length_m) length_m += l;
   model.chain.base_position_m = entry.source_mm * 1e-3 - length_m * z;
-  model.contact.entry_point_m = entry.source_mm * 1e-3;
+  model.contact.entry_point_m = (entry.source_mm + entry.introducer_depth_mm * entry.tangent) * 1e-3;
   model.contact.entry_direction = z;
 }
 

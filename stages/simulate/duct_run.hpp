@@ -21,18 +21,29 @@ struct DuctEntry {
   Eigen::Vector3d source_mm;  // LPS
   Eigen::Vector3d tangent;    // unit, into the duct
   double longest_path_mm = 0.0;  // largest arc length from the source
+  // How far past the source (along the tangent) the introducer reaches: points nearer the
+  // source than this feel no contact. At an opening the source lies on the cap that closes the
+  // duct at the volume's border, so a head starting there would sit in the cap; the introducer
+  // ends where the centreline first clears the cap and wall by the link radius plus
+  // kEntryClearanceMarginMm. Zero when the source itself clears.
+  double introducer_depth_mm = 0.0;
 };
+
+inline constexpr double kEntryClearanceMarginMm = 0.5;
 
 // The source point and tangent; checks before any simulation that every centreline point lies
 // in the grid's lumen (phi < a quarter of the smallest voxel spacing: the ends at the duct's
 // openings lie on its wall) and that the length of chain the run pushes past the entry (the
 // whole chain, or less with a depth or a short run: the rest stays in the introducer) fits the
 // longest path from the source.
+// The introducer depth comes from the branch leaving the source and the chain's radius; a
+// branch that never clears it is refused (the duct is narrower than the chain at its entry).
 // Throws FormatError(where, field, ...) naming the offending point or quantity.
 DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushed_length_mm,
-                     std::string_view where);
+                     double link_radius_mm, std::string_view where);
 
-// Places the chain's base behind the entry so that the straight chain ends at the source.
+// Places the chain's base behind the entry so that the straight chain ends at the source, and
+// the contact's entry plane at the introducer's end.
 void place_at_entry(SimulationModel& model, const DuctEntry& entry);
 
 struct DuctRunOptions {

@@ -90,9 +90,45 @@ void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
   }
 }
 
+double solve_joint_space(const ChainModel& model, ChainData& data, const std::vector<Mat6>& B,
+                         const double* armature, const Eigen::VectorXd& r, bool prescribed_insertion,
+                         double x0, Eigen::VectorXd& x) {
+  const int nb = model.dofs();
+  for (int b = 0; b < nb; ++b) {
+    data.IA[b] = B[b];
+    data.pA[b].setZero();
+  }
+  for (int b = nb - 1; b >= 0; --b) {
+    const int k = joint_axis_index(model, b);
+    data.U[b] = data.IA[b].col(k);
+    data.D[b] = data.U[b][k] + (armature ? armature[b] : 0.0);
+    data.u[b] = r[b] - data.pA[b][k];
+    if (b > 0) {
+      const Mat6 Ia = data.IA[b] - data.U[b] * data.U[b].transpose() / data.D[b];
+      const Vec6 pa = data.pA[b] + data.U[b] * (data.u[b] / data.D[b]);
+      data.IA[b - 1] += data.X_parent[b].inertia_to_parent(Ia);
+      data.pA[b - 1] += data.X_parent[b].inverse_force(pa);
+    }
+  }
+  double reaction = 0.0;
+  for (int b = 0; b < nb; ++b) {
+    const int k = joint_axis_index(model, b);
+    const Vec6 a_pre = b == 0 ? Vec6::Zero() : data.X_parent[b].apply_motion(data.a[b - 1]);
+    if (b == 0 && prescribed_insertion) {
+      x[0] = x0;
+      data.a[0] = a_pre + unit_axis(k, x0);
+      reaction = (data.IA[0] * data.a[0] + data.pA[0])[k] + (armature ? armature[0] * x0 : 0.0) - r[0];
+      continue;
+    }
+    x[b] = (data.u[b] - data.U[b].dot(a_pre)) / data.D[b];
+    data.a[b] = a_pre + unit_axis(k, x[b]);
+  }
+  return reaction;
+}
+
 void rnea(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
-          const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd) {
-  forward_kinematics(model, data, q, qd);
+          const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, bool kinematics_done) {
+  if (!kinematics_done) forward_kinematics(model, data, q, qd);
   const int nb = model.dofs();
   const Vec6 a_base = base_acceleration(model);
   for (int b = 0; b < nb; ++b) {
@@ -108,21 +144,26 @@ void rnea(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
   }
 }
 
-void crba(const ChainModel& model, ChainData& data) {
+void joint_space_matrix(const ChainModel& model, ChainData& data, const std::vector<Mat6>& B,
+                        Eigen::MatrixXd& H) {
   const int nb = model.dofs();
-  for (int b = 0; b < nb; ++b) data.Ic[b] = model.spatial_inertia[b];
+  for (int b = 0; b < nb; ++b) data.Ic[b] = B[b];
   for (int b = nb - 1; b > 0; --b) data.Ic[b - 1] += data.X_parent[b].inertia_to_parent(data.Ic[b]);
   for (int i = 0; i < nb; ++i) {
-    // F = Ic_i S_i, carried down the chain to every ancestor j: M(i, j) = S_j^T F.
+    // F = Ic_i S_i, carried down the chain to every ancestor j: H(i, j) = S_j^T F.
     Vec6 F = data.Ic[i].col(joint_axis_index(model, i));
-    data.M(i, i) = F[joint_axis_index(model, i)];
+    H(i, i) = F[joint_axis_index(model, i)];
     for (int j = i; j > 0; --j) {
       F = data.X_parent[j].inverse_force(F);
-      const double mij = F[joint_axis_index(model, j - 1)];
-      data.M(i, j - 1) = mij;
-      data.M(j - 1, i) = mij;
+      const double hij = F[joint_axis_index(model, j - 1)];
+      H(i, j - 1) = hij;
+      H(j - 1, i) = hij;
     }
   }
+}
+
+void crba(const ChainModel& model, ChainData& data) {
+  joint_space_matrix(model, data, model.spatial_inertia, data.M);
 }
 
 double kinetic_energy(const ChainModel& model, const ChainData& data) {

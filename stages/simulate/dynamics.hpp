@@ -32,12 +32,28 @@ void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
          const Eigen::VectorXd& qd, const Eigen::VectorXd& tau, bool prescribed_insertion = false,
          double insertion_qdd = 0.0, const double* armature = nullptr);
 
-// Inverse dynamics: data.tau from q, qd, qdd. Calls forward_kinematics itself.
+// Solves H x = r for H = sum_b J_b^T B_b J_b + diag(armature), the joint-space matrix of the
+// body matrices B_b (symmetric positive definite 6x6, body frame; the spatial inertias give the
+// mass matrix) with J_b body b's Jacobian, in O(N) by the articulated-body recursions at zero
+// velocity and gravity (Featherstone 7.3 with B in place of the inertia). With
+// `prescribed_insertion`, x[0] = x0 is imposed and the return value is the generalised force
+// that row 0 then needs, (H x)_0 - r_0; otherwise 0. Needs X_parent (forward_kinematics); uses
+// data.IA, pA, U, D, u and a as workspace; writes x (size N + 1). Allocates nothing.
+double solve_joint_space(const ChainModel& model, ChainData& data, const std::vector<Mat6>& body_matrix,
+                         const double* armature, const Eigen::VectorXd& r, bool prescribed_insertion,
+                         double x0, Eigen::VectorXd& x);
+
+// Inverse dynamics: data.tau from q, qd, qdd. Calls forward_kinematics itself unless
+// `kinematics_done` says data already holds it for this q and qd.
 void rnea(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
-          const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd);
+          const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, bool kinematics_done = false);
 
 // Mass matrix into data.M (needs X_parent: call forward_kinematics first).
 void crba(const ChainModel& model, ChainData& data);
+// The same recursion on any body matrices (N + 1, body frame): H = sum_b J_b^T B_b J_b, dense,
+// O(N^2); H must have size (N + 1) x (N + 1). Uses data.Ic as workspace.
+void joint_space_matrix(const ChainModel& model, ChainData& data, const std::vector<Mat6>& body_matrix,
+                        Eigen::MatrixXd& H);
 
 // Kinetic energy 1/2 qd^T M qd computed from body velocities (needs forward_kinematics), and the
 // gravitational potential energy of all bodies (J).

@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
       "report and, with --frames, PNG snapshots.",
       "endoproto-simulate"};
   std::string grid_path, centreline_path, design_path, controller = "passive", out_path, report_path;
-  std::string integrator = "rk4", centreline_frame = "lps", target, frames;
+  std::string integrator, centreline_frame = "lps", target, frames;
   double duration = 0.0, dt = 0.0, sample_period = 0.0;
   std::optional<double> insertion_speed, depth, step_order;
   int seed = 0;
@@ -97,11 +97,13 @@ int main(int argc, char** argv) {
   auto* depth_opt = app.add_option("--depth", depth, "Stop when the insertion reaches this depth, mm");
   auto* target_opt = app.add_option("--target", target, "Target point X,Y,Z (LPS mm)");
   depth_opt->excludes(target_opt);
-  app.add_option("--dt", dt, "Time step, s (default: stable_time_step of the model)");
+  app.add_option("--dt", dt, "Time step, s (default: 5e-4 for implicit, the stable step of the model for the others)");
   app.add_option("--integrator", integrator,
-                 "rk4 (default: fourth order, stable on undamped modes) | rk2 | semi-implicit "
-                 "(first order, implicit joint damping: for light links at larger steps)")
-      ->check(CLI::IsMember({"rk2", "rk4", "semi-implicit"}))->capture_default_str();
+                 "implicit (the default in a duct: linearly implicit Euler on every spring and damper, "
+                 "contact included, at 5e-4 s) | rk4 (the default with --step-order: fourth order, "
+                 "stable on undamped modes, keeps the lightly damped oscillations of Figure 4) | rk2 | "
+                 "semi-implicit (first order, implicit joint damping only)")
+      ->check(CLI::IsMember({"rk2", "rk4", "semi-implicit", "implicit"}));
   app.add_option("--seed", seed, "Random seed (the simulation is deterministic; kept for scripts)");
   app.add_option("--sample-period", sample_period, "Trajectory sampling period, s (default 0.01, 0.001 with --step-order)");
   app.add_option("--out", out_path, "Trajectory output: .csv, or .vtp (every sample in one polydata, with the links' geometry)")->required();
@@ -121,9 +123,8 @@ int main(int argc, char** argv) {
         report_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(report_path);
     const ChainDesign design = read_chain_design(design_path);
     SimulationModel model = model_from_design(design, design_path);
-    const Integrator integ = integrator == "rk2"             ? Integrator::RK2
-                             : integrator == "semi-implicit" ? Integrator::SemiImplicit
-                                                             : Integrator::RK4;
+    if (integrator.empty()) integrator = step_opt->count() ? "rk4" : "implicit";
+    const Integrator integ = *parse_integrator(integrator);
     const auto wall0 = std::chrono::steady_clock::now();
     auto wall_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
 
@@ -178,7 +179,7 @@ int main(int argc, char** argv) {
     // entry during the run must fit the duct.
     double pushed_mm = std::min(chain_length_mm(design), std::abs(speed_mm_s) * duration_s);
     if (depth) pushed_mm = std::min(pushed_mm, std::max(0.0, *depth));
-    const DuctEntry entry = duct_entry(cl, grid, pushed_mm, centreline_path);
+    const DuctEntry entry = duct_entry(cl, grid, pushed_mm, 0.5 * design.links.diameter_mm, centreline_path);
     place_at_entry(model, entry);
 
     DuctRunOptions o;

@@ -141,6 +141,17 @@ void SelfCollision::accumulate(const ChainModel& model, ChainData& data, SelfCol
       if (!(f > 0.0)) continue;
       apply(j, x, f * n);
       apply(i, x, -f * n);
+      if (data.linearise_ext) {
+        // Each link as if the other stood still (the pair's coupling term is left out).
+        for (int b : {i, j}) {
+          const Mat3& R = data.world_R[b];
+          const Vec3 x_local = R.transpose() * (x - data.world_p[b]);
+          const Vec3 n_local = R.transpose() * n;
+          data.ext_linearised[b] = 1;
+          add_rank_one_point_matrix(data.K_ext[b], x_local, n_local, m.params.stiffness_N_m);
+          add_rank_one_point_matrix(data.D_ext[b], x_local, n_local, m.params.damping_Ns_m);
+        }
+      }
       ++s.active_pairs;
       s.total_force_N += f;
     }

@@ -9,6 +9,22 @@
 
 namespace endoproto::sim {
 
+std::optional<Integrator> parse_integrator(std::string_view name) {
+  for (Integrator i : {Integrator::RK2, Integrator::RK4, Integrator::SemiImplicit, Integrator::Implicit})
+    if (name == integrator_name(i)) return i;
+  return std::nullopt;
+}
+
+const char* integrator_name(Integrator integrator) {
+  switch (integrator) {
+    case Integrator::RK2: return "rk2";
+    case Integrator::RK4: return "rk4";
+    case Integrator::SemiImplicit: return "semi-implicit";
+    case Integrator::Implicit: return "implicit";
+  }
+  return "?";
+}
+
 static std::string error_text(double t, int link, const std::string& cause) {
   char head[96];
   std::snprintf(head, sizeof head, "simulation diverged at t = %.6f s, link %d: ", t, link);
@@ -43,6 +59,13 @@ Simulation::Simulation(const SimulationModel& model, const SimulationOptions& op
   power2_.setZero(nb_);
   armature_.assign(static_cast<size_t>(nb_), 0.0);
   for (int j = 1; j <= n_; ++j) armature_[j] = options_.dt_s * model_.joints[j].damping_Nms_rad;
+  joint_k_.setZero(nb_);
+  joint_c_.setZero(nb_);
+  zero_.setZero(nb_);
+  rhs_.setZero(nb_);
+  dv_.setZero(nb_);
+  body_matrix_ = model_.chain.spatial_inertia;
+  body_matrix_modified_.assign(static_cast<size_t>(nb_), 0);
   orders_.setZero(nb_);
   integral_.setZero(nb_);
   engaged_.assign(static_cast<size_t>(nb_), 1);
@@ -108,19 +131,18 @@ double Simulation::speed_command(double t, double* accel) const {
   return v_from_ + (v_to_ - v_from_) * 0.5 * (1.0 - std::cos(pi * x));
 }
 
-void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt,
-                            const double* armature) {
-  q_ = y.head(nb_);
-  qd_ = y.segment(nb_, nb_);
+void Simulation::joint_forces(const Eigen::VectorXd& y, Eigen::VectorXd& dydt, bool linearise) {
   const int iT1 = 2 * nb_, iT2 = 2 * nb_ + n_;
   tau_[0] = options_.base == BaseDrive::Force ? options_.insertion_force_N : 0.0;
   for (int j = 1; j <= n_; ++j) {
     const JointParams& jp = model_.joints[j];
     const SmaJointParams& sp = model_.sma[j];
-    const double th = q_[j], thd = qd_[j];
+    const double th = y[j], thd = y[nb_ + j];
     double tau = -jp.stiffness_Nm_rad * th - jp.damping_Nms_rad * thd;
+    double k = jp.stiffness_Nm_rad;
     if (th > jp.limit_rad) tau -= jp.limit_stiffness_Nm_rad * (th - jp.limit_rad);
     else if (th < -jp.limit_rad) tau -= jp.limit_stiffness_Nm_rad * (th + jp.limit_rad);
+    if (std::abs(th) > jp.limit_rad) k += jp.limit_stiffness_Nm_rad;
     const double T1 = y[iT1 + j - 1], T2 = y[iT2 + j - 1];
     const double xi1 = sma_martensite_fraction(sp.spring, phase1_[j], T1);
     const double xi2 = sma_martensite_fraction(sp.spring, phase2_[j], T2);
@@ -129,14 +151,29 @@ void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd&
     tau_[j] = tau + sp.lever_arm_m * (F1 - F2);
     dydt[iT1 + j - 1] = sma_temperature_rate(sp.spring, phase1_[j], T1, power1_[j]);
     dydt[iT2 + j - 1] = sma_temperature_rate(sp.spring, phase2_[j], T2, power2_[j]);
+    if (linearise) {
+      // A taut spring adds a^2 k(xi) about the joint; a slack one nothing.
+      const double a2 = sp.lever_arm_m * sp.lever_arm_m;
+      if (F1 > 0.0) k += a2 * sp.spring.stiffness_N_m(xi1);
+      if (F2 > 0.0) k += a2 * sp.spring.stiffness_N_m(xi2);
+      joint_k_[j] = k;
+      joint_c_[j] = jp.damping_Nms_rad;
+    }
   }
+}
+
+void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt,
+                            const double* armature) {
+  q_ = y.head(nb_);
+  qd_ = y.segment(nb_, nb_);
+  joint_forces(y, dydt, false);
 
   for (auto& f : data_.f_ext) f.setZero();
   if (options_.grid || self_collision_) forward_kinematics(model_.chain, data_, q_, qd_);
   // Intermediate stages need the forces only; the summaries describe the step's start.
   if (options_.grid)
     accumulate_contact_forces(model_.chain, data_, *options_.grid, points_, model_.contact,
-                              stage_ == 0 ? contact_ : contact_scratch_);
+                              stage_ == 0 ? contact_ : contact_scratch_, &contact_cache_);
   if (self_collision_)
     self_collision_->accumulate(model_.chain, data_, stage_ == 0 ? self_contact_ : self_contact_scratch_);
 
@@ -152,6 +189,65 @@ void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd&
   dydt.head(nb_) = qd_;
   dydt.segment(nb_, nb_) = data_.qdd;
   ++stage_;
+}
+
+void Simulation::implicit_step() {
+  const double h = options_.dt_s;
+  q_ = y_.head(nb_);
+  qd_ = y_.segment(nb_, nb_);
+  joint_forces(y_, rk_.k1, true);
+  for (int b = 0; b < nb_; ++b) {
+    data_.f_ext[b].setZero();
+    if (data_.ext_linearised[b]) {
+      data_.K_ext[b].setZero();
+      data_.D_ext[b].setZero();
+      data_.ext_linearised[b] = 0;
+    }
+  }
+  forward_kinematics(model_.chain, data_, q_, qd_);
+  data_.linearise_ext = true;
+  if (options_.grid)
+    accumulate_contact_forces(model_.chain, data_, *options_.grid, points_, model_.contact, contact_,
+                              &contact_cache_);
+  if (self_collision_) self_collision_->accumulate(model_.chain, data_, self_contact_);
+  data_.linearise_ext = false;
+  kinetic_energy_ = kinetic_energy(model_.chain, data_);
+
+  // Linearly implicit Euler on the velocities: with f(q, qd) the generalised forces, K = -df/dq
+  // and D = -df/dqd (their spring and damper parts),
+  //   (M + h D + h^2 K) dv = h (f - h K qd),   qd += dv,   q += h qd.
+  // The h K qd term enters as body forces -h K_ext v_b (J_b qd = v_b) and the joint springs'
+  // h k qd; the bias (Coriolis, gravity, contact) comes from RNEA at qdd = 0.
+  for (int b = 0; b < nb_; ++b)
+    if (data_.ext_linearised[b]) data_.f_ext[b].noalias() -= h * (data_.K_ext[b] * data_.v[b]);
+  rnea(model_.chain, data_, q_, qd_, zero_, /*kinematics_done=*/true);
+  for (int j = 0; j < nb_; ++j) rhs_[j] = h * (tau_[j] - h * joint_k_[j] * qd_[j] - data_.tau[j]);
+  for (int b = 0; b < nb_; ++b) {
+    // Only the bodies with contact terms now or at the last step need their matrix rewritten.
+    if (data_.ext_linearised[b]) {
+      body_matrix_[b] = model_.chain.spatial_inertia[b] + h * data_.D_ext[b] + (h * h) * data_.K_ext[b];
+      body_matrix_modified_[b] = 1;
+    } else if (body_matrix_modified_[b]) {
+      body_matrix_[b] = model_.chain.spatial_inertia[b];
+      body_matrix_modified_[b] = 0;
+    }
+    armature_[b] = h * joint_c_[b] + h * h * joint_k_[b];
+  }
+  const bool prescribed = options_.base != BaseDrive::Force;
+  double v_next = 0.0;
+  if (options_.base == BaseDrive::Speed) {
+    double accel = 0.0;
+    v_next = speed_command(time_ + h, &accel);
+  }
+  const double reaction = solve_joint_space(model_.chain, data_, body_matrix_, armature_.data(), rhs_,
+                                            prescribed, v_next - qd_[0], dv_);
+  drive_force_ = prescribed ? reaction / h : tau_[0];
+  y_.segment(nb_, nb_) += dv_;
+  y_.head(nb_) += h * y_.segment(nb_, nb_);
+  // A prescribed insertion is kinematics, not dynamics: the trapezoid rule integrates its speed
+  // profile (exact to O(h^4) over the half-cosine ramp, whose acceleration vanishes at both ends).
+  if (prescribed) y_[0] = q_[0] + 0.5 * h * (qd_[0] + v_next);
+  y_.tail(2 * n_) += h * rk_.k1.tail(2 * n_);
 }
 
 void Simulation::update_servo() {
@@ -202,6 +298,8 @@ void Simulation::step() {
     rk2_step(f, time_, dt, y_, rk_);
   } else if (options_.integrator == Integrator::RK4) {
     rk4_step(f, time_, dt, y_, rk_);
+  } else if (options_.integrator == Integrator::Implicit) {
+    implicit_step();
   } else {
     derivative(time_, y_, rk_.k1, armature_.data());
     y_.segment(nb_, nb_) += dt * rk_.k1.segment(nb_, nb_);
@@ -262,6 +360,7 @@ void Simulation::step() {
 namespace endoproto::sim {
 
 double stable_time_step(const SimulationModel& model, bool with_contact, Integrator integrator) {
+  if (integrator == Integrator::Implicit) return implicit_time_step(model);
   const ChainModel& c = model.chain;
   double dt = 1e-4;
   for (int b = 1; b <= c.n_links; ++b) {
@@ -285,5 +384,11 @@ double stable_time_step(const SimulationModel& model, bool with_contact, Integra
   }
   return dt;
 }
+
+}  // namespace endoproto::sim
+
+namespace endoproto::sim {
+
+double implicit_time_step(const SimulationModel&) { return 5e-4; }
 
 }  // namespace endoproto::sim

@@ -26,8 +26,9 @@
 // to the commanded one with a half-cosine over `insertion_ramp_s`, so the acceleration stays
 // bounded), or pushed by a force. A prescribed drive whose force exceeds max_insertion_force_N
 // stalls: its speed ramps to zero and the stall time is kept.
-// Integrators: RK4 by default. The stiffest modes (contact points, joint stops, light head
-// links) are undamped or lightly damped oscillations; the classical RK4's stability region holds
+// Integrators: RK4 is SimulationOptions' default (and --step-order's); duct runs use Implicit.
+// The stiffest modes (contact points, joint stops, light head links) are undamped or lightly
+// damped oscillations; the classical RK4's stability region holds
 // the imaginary axis up to |omega dt| = 2.8, while Heun's RK2 has no part of the imaginary axis
 // and slowly amplifies every undamped mode, so RK2 needs a smaller step for the same run.
 // SemiImplicit: first order, for chains of light links whose sheath damping makes the explicit
@@ -35,6 +36,18 @@
 // damping is taken implicitly, (M + h C) qdd = tau(q, qd) - bias through ABA with an armature
 // h C, then qd += h qdd, q += h qd (symplectic Euler), temperatures by explicit Euler. Springs
 // (sheath, stops, SMA, contact) stay explicit, stable for omega h < 2.
+// Implicit: linearly implicit (Rosenbrock-Euler) in the velocities, first order, the default of
+// duct runs. Every spring and damper is linearised at the step's start: K = -df/dq and
+// D = -df/dqd from the sheath, the stops, the taut SMA springs (a^2 k(xi)), the contact points
+// (dfn/ddelta n n^T and dfn/ddelta_dot n n^T, and the regularised friction's velocity
+// derivative at a fixed normal force) and the link-versus-link pairs (each link as if the other
+// stood still); then (M + h D + h^2 K) dv = h (f - h K qd), qd += dv, q += h qd, temperatures
+// by explicit Euler. The matrix is solved in O(N) by the articulated-body recursions with the
+// body matrices I + h D_b + h^2 K_b (dynamics.hpp, solve_joint_space), so a step costs about one
+// derivative evaluation plus one ABA, and the penalty contact's stiff modes (n k / m of a light
+// link, c n / m) no longer bound the step: 5e-4 s (implicit_time_step) gives the aorta runs'
+// figures within 0.3 % of RK4 at its stable step of 2e-5 s. The lightly damped oscillations of
+// the Figure 4 experiment are damped by the scheme; --step-order keeps RK4.
 // Link-versus-link collision (self_collision.hpp) adds its pair forces when the model enables it.
 // Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
 // max_speed_m_s, a contact point deeper than the link radius, two links overlapping by more than
@@ -44,8 +57,10 @@
 
 #include <Eigen/Core>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include "formats/distance_grid.hpp"
 #include "stages/simulate/chain_data.hpp"
@@ -56,8 +71,12 @@
 
 namespace endoproto::sim {
 
-enum class Integrator { RK2, RK4, SemiImplicit };
+enum class Integrator { RK2, RK4, SemiImplicit, Implicit };
 enum class BaseDrive { Held, Speed, Force };
+
+// "rk2", "rk4", "semi-implicit", "implicit"; nullopt for any other name.
+std::optional<Integrator> parse_integrator(std::string_view name);
+const char* integrator_name(Integrator integrator);
 
 struct SimulationOptions {
   Integrator integrator = Integrator::RK4;
@@ -126,6 +145,11 @@ class Simulation {
  private:
   void derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt,
                   const double* armature = nullptr);
+  // Joint torques into tau_ (tau_[0] the carriage force), temperature rates into dydt; with
+  // `linearise`, each joint's stiffness -dtau/dtheta and damping -dtau/dtheta_dot into
+  // joint_k_ and joint_c_ (the SMA springs' temperature dependence left explicit).
+  void joint_forces(const Eigen::VectorXd& y, Eigen::VectorXd& dydt, bool linearise);
+  void implicit_step();
   void update_servo();
   void check_state();
   double speed_command(double t, double* accel) const;
@@ -138,13 +162,17 @@ class Simulation {
   std::vector<InteractionPoint> points_;
   Eigen::VectorXd y_;
   Eigen::VectorXd q_, qd_, tau_;  // stage scratch
-  std::vector<double> armature_;   // N + 1: h * joint damping, SemiImplicit only
+  std::vector<double> armature_;   // N + 1: h * joint damping (SemiImplicit), h c + h^2 k (Implicit)
+  Eigen::VectorXd joint_k_, joint_c_, zero_, rhs_, dv_;  // N + 1, Implicit
+  std::vector<Mat6> body_matrix_;                       // N + 1, Implicit: I + h D + h^2 K
+  std::vector<char> body_matrix_modified_;              // N + 1: body_matrix_ differs from I
   std::vector<SmaPhaseState> phase1_, phase2_;  // N + 1
   Eigen::VectorXd power1_, power2_;             // N + 1, held over the step
   Eigen::VectorXd orders_, integral_;           // N + 1
   bool servo_on_ = false;
   std::vector<char> engaged_;  // N + 1
   ContactSummary contact_, contact_scratch_;
+  ContactCache contact_cache_;
   std::unique_ptr<SelfCollision> self_collision_;  // null when the model disables it
   SelfCollisionSummary self_contact_, self_contact_scratch_;
   double time_ = 0.0;
@@ -169,5 +197,7 @@ namespace endoproto::sim {
 // two light links) and m its mass. Capped at 1e-4 s.
 double stable_time_step(const SimulationModel& model, bool with_contact,
                         Integrator integrator = Integrator::RK4);
+// The Implicit integrator's step, set by accuracy rather than stability: 5e-4 s.
+double implicit_time_step(const SimulationModel& model);
 
 }  // namespace endoproto::sim

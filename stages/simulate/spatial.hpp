@@ -62,9 +62,24 @@ struct Transform {
     return X;
   }
   // I_A = X^T I_B X: a spatial inertia (or articulated inertia) expressed in B, moved to A.
+  // I_B must be symmetric. By 3x3 blocks, I_B = [P Q; Q^T S] rotated into A's axes
+  // (P' = E^T P E, ...) and shifted by r (rx = [r]x):
+  //   I_A = [P' - Q' rx + rx Q'^T - rx S' rx,  Q' + rx S';  (Q' + rx S')^T,  S'],
+  // a tenth of the flops of the two 6x6 products.
   Mat6 inertia_to_parent(const Mat6& I_B) const {
-    const Mat6 X = motion_matrix();
-    return X.transpose() * I_B * X;
+    const Mat3 Et = E.transpose();
+    const Mat3 P = Et * I_B.topLeftCorner<3, 3>() * E;
+    const Mat3 Q = Et * I_B.topRightCorner<3, 3>() * E;
+    const Mat3 S = Et * I_B.bottomRightCorner<3, 3>() * E;
+    const Mat3 rx = skew(r);
+    const Mat3 Q_A = Q + rx * S;
+    const Mat3 QR = Q * rx;
+    Mat6 out;
+    out.topLeftCorner<3, 3>() = P - QR - QR.transpose() - rx * S * rx;
+    out.topRightCorner<3, 3>() = Q_A;
+    out.bottomLeftCorner<3, 3>() = Q_A.transpose();
+    out.bottomRightCorner<3, 3>() = S;
+    return out;
   }
 };
 
@@ -84,6 +99,25 @@ inline Vec6 cross_force(const Vec6& v, const Vec6& f) {
   out.head<3>() = w.cross(f.head<3>()) + u.cross(f.tail<3>());
   out.tail<3>() = w.cross(f.tail<3>());
   return out;
+}
+
+// The 6x6 matrix Phi^T A Phi that a 3x3 point matrix A (force per displacement or per velocity
+// of a point at r, body frame) gives on the body's spatial motion, Phi = [-[r]x 1] mapping a
+// spatial motion vector to the point's linear motion (Phi^T maps the point force to the body's
+// spatial force). Symmetric when A is.
+inline Mat6 point_matrix_to_body(const Vec3& r, const Mat3& A) {
+  Eigen::Matrix<double, 3, 6> Phi;
+  Phi.leftCols<3>() = -skew(r);
+  Phi.rightCols<3>().setIdentity();
+  return Phi.transpose() * A * Phi;
+}
+
+// The same for A = a n n^T (one direction n): a w w^T with w = Phi^T n = [r x n; n].
+inline void add_rank_one_point_matrix(Mat6& out, const Vec3& r, const Vec3& n, double a) {
+  Vec6 w;
+  w.head<3>() = r.cross(n);
+  w.tail<3>() = n;
+  out.noalias() += a * w * w.transpose();
 }
 
 // Spatial inertia of a body of mass m with centre of mass c and rotational inertia Ic about c,

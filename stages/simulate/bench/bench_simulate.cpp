@@ -151,7 +151,7 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Simulated time per run, s")->capture_default_str();
   app.add_option("--insertion-speed", speed_mm_s, "Push speed, mm/s")->capture_default_str();
   app.add_option("--dt", dt, "Step, s (default: stable_time_step of the model with contact)");
-  app.add_option("--integrator", integrator, "rk4 | rk2 | semi-implicit")->capture_default_str();
+  app.add_option("--integrator", integrator, "rk4 | rk2 | semi-implicit | implicit")->capture_default_str();
   app.add_option("--repeat", repeat, "Runs per case; the fastest counts")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
@@ -159,8 +159,9 @@ int main(int argc, char** argv) {
     if (!fr) throw std::runtime_error("--centreline-frame: lps or ras");
     const bench::BenchCase c = bench::load_case(design, grid, centreline, *fr);
     SimulationOptions so;
-    so.integrator = integrator == "rk2" ? Integrator::RK2
-                    : integrator == "semi-implicit" ? Integrator::SemiImplicit : Integrator::RK4;
+    const std::optional<Integrator> integ = parse_integrator(integrator);
+    if (!integ) throw std::runtime_error("--integrator: rk4, rk2, semi-implicit or implicit");
+    so.integrator = *integ;
     so.dt_s = dt > 0 ? dt : stable_time_step(c.model, true, so.integrator);
     so.base = BaseDrive::Speed;
     so.insertion_speed_m_s = speed_mm_s * 1e-3;

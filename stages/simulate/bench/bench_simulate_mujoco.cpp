@@ -18,7 +18,9 @@
 //            holds the same lumen as the grid wherever the duct is locally round.
 //   contact  links against the wall only (contype/conaffinity), as our grid contact does;
 //            solref (time constant 2 ms, critical damping), friction 0.1 like the design.
-//   options  the same timestep and RK4; no gravity.
+//   options  the same timestep; RK4 (beside our RK4) or implicit (beside our implicit step:
+//            MuJoCo's implicit-in-velocity scheme, its damping and actuator terms implicit, its
+//            constraint-based contact stable at large steps); no gravity.
 // Prints one JSON object on stdout.
 #include <mujoco/mujoco.h>
 
@@ -53,14 +55,14 @@ std::string vec(const Vec3& v) {
 // Columns x and y of a rotation, MuJoCo's xyaxes.
 std::string xyaxes(const Mat3& R) { return vec(R.col(0)) + ' ' + vec(R.col(1)); }
 
-std::string build_mjcf(const bench::BenchCase& c, double dt, bool with_wall, double ring_mm,
+std::string build_mjcf(const bench::BenchCase& c, double dt, const std::string& integrator, bool with_wall, double ring_mm,
                        int boxes_per_ring, int* boxes) {
   const ChainModel& m = c.model.chain;
   std::ostringstream x;
   x.precision(17);
   x << "<mujoco model=\"endoproto-chain\">\n"
     << "<compiler angle=\"radian\" inertiafromgeom=\"false\"/>\n"
-    << "<option timestep=\"" << dt << "\" integrator=\"RK4\" gravity=\"0 0 0\"/>\n"
+    << "<option timestep=\"" << dt << "\" integrator=\"" << integrator << "\" gravity=\"0 0 0\"/>\n"
     << "<size njmax=\"4000\" nconmax=\"2000\"/>\n"
     << "<default><geom contype=\"0\" conaffinity=\"0\" solref=\"0.002 1\" friction=\""
     << c.design.contact.friction_coefficient << " 0.005 0.0001\"/></default>\n"
@@ -174,7 +176,7 @@ MjFigures run_mujoco(const std::string& xml, double dt, double duration_s, doubl
 
 int main(int argc, char** argv) {
   CLI::App app{"MuJoCo peer of endoproto-bench-simulate: the same chain in a tube of boxes", "endoproto-bench-simulate-mujoco"};
-  std::string design, grid, centreline, frame = "lps", xml_out;
+  std::string design, grid, centreline, frame = "lps", xml_out, integrator = "RK4";
   double duration = 2.0, speed_mm_s = 30.0, dt = 0.0, ring_mm = 3.0;
   int boxes_per_ring = 12, repeat = 1;
   long max_steps = 200000;
@@ -185,6 +187,8 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Simulated time per run, s")->capture_default_str();
   app.add_option("--insertion-speed", speed_mm_s, "Push speed, mm/s")->capture_default_str();
   app.add_option("--dt", dt, "Step, s (default: our stable_time_step with contact, RK4)");
+  app.add_option("--integrator", integrator, "RK4 | implicit")
+      ->check(CLI::IsMember({"RK4", "implicit"}))->capture_default_str();
   app.add_option("--ring-spacing", ring_mm, "Wall: spacing of the rings of boxes, mm")->capture_default_str();
   app.add_option("--boxes-per-ring", boxes_per_ring, "Wall: boxes per ring")->capture_default_str();
   app.add_option("--max-steps", max_steps, "Stop a run after this many steps (its rate is still exact)")->capture_default_str();
@@ -199,10 +203,10 @@ int main(int argc, char** argv) {
     json out;
     out["mujoco_version"] = mj_version();
     out["dt_s"] = dt;
-    out["integrator"] = "RK4";
+    out["integrator"] = integrator;
     for (const bool wall : {true, false}) {
       int boxes = 0;
-      const std::string xml = build_mjcf(c, dt, wall, ring_mm, boxes_per_ring, &boxes);
+      const std::string xml = build_mjcf(c, dt, integrator, wall, ring_mm, boxes_per_ring, &boxes);
       if (wall && !xml_out.empty()) {
         FILE* f = std::fopen(xml_out.c_str(), "w");
         if (f) { std::fputs(xml.c_str(), f); std::fclose(f); }

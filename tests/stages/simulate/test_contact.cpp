@@ -129,3 +129,85 @@ TEST(Contact, FrictionOpposesSlidingAndIsBoundedByMuTimesNormal) {
   EXPECT_LT(Fz, 0.0);
   EXPECT_NEAR(-Fz, 0.3 * s.total_normal_force_N * 0.05 / std::sqrt(0.05 * 0.05 + 1e-6), 1e-12);
 }
+
+namespace {
+
+// Generalised force J^T f_ext of the contact at (q, qd), with gravity off: RNEA at rest returns
+// -J^T f_ext for the f_ext left by the contact.
+Eigen::VectorXd contact_generalised_force(const ChainModel& m, const DistanceGrid& grid,
+                                          const std::vector<InteractionPoint>& pts, const ContactParams& params,
+                                          const Eigen::VectorXd& q, const Eigen::VectorXd& qd, ChainData& d) {
+  for (auto& f : d.f_ext) f.setZero();
+  forward_kinematics(m, d, q, qd);
+  ContactSummary s;
+  accumulate_contact_forces(m, d, grid, pts, params, s);
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(m.dofs());
+  rnea(m, d, q, zero, zero);
+  return -d.tau;
+}
+
+}  // namespace
+
+TEST(Contact, LinearisationMatchesFiniteDifferences) {
+  // The implicit integrator's K_ext and D_ext against central differences of the generalised
+  // contact force, on a 3-link chain leaning into the oblique plane wall: D (damping; friction at
+  // a fixed normal force) by differences in qd at fixed q, K by differences in the insertion s
+  // (which moves every body without turning the Jacobian). The normal of a plane is constant, so
+  // the only terms the linearisation leaves out are absent here: damping off while friction is
+  // checked, the chain at rest while K is. Tolerance 1e-4 relative to the matrix: the grid stores
+  // float32 distances of up to 10 mm at 0.5 mm nodes, so the interpolated slope the differences
+  // see differs from the unit normal the linearisation uses by a few 1e-6.
+  ChainModel m = make_cylinder_chain({0.01, 0.008, 0.008}, 0.0015, 0.0, 7900, 0.001);
+  m.base_rotation = Eigen::AngleAxisd(0.3, Vec3(0.2, 1, 0.4).normalized()).toRotationMatrix();
+  m.base_position_m = Vec3(-0.001, 0.0, -0.004);
+  const DistanceGrid grid = plane_grid(1.2);
+  const auto pts = make_interaction_points(m, 3, 8);
+  ChainData d(m);
+  Eigen::VectorXd q(4), qd(4);
+  q << 0.001, 0.15, -0.2, 0.25;
+  qd << 0.004, 0.3, -0.2, 0.5;
+  const int nb = m.dofs();
+  Eigen::MatrixXd J_D(nb, nb), J_K(nb, nb);
+
+  for (int pass = 0; pass < 2; ++pass) {
+    ContactParams params;
+    params.interpolation = GridInterpolation::Trilinear;
+    params.broad_phase = false;
+    if (pass == 0) params.damping_Ns_m = 0.0;         // friction alone in D
+    else params.friction_coefficient = 0.0;           // damping alone in D
+    // The joint-space matrix J^T A J of the linearisation at (q, v), A = D_ext or K_ext.
+    auto linearised = [&](const Eigen::VectorXd& v, bool stiffness, Eigen::MatrixXd& out) {
+      for (auto& k : d.K_ext) k.setZero();
+      for (auto& k : d.D_ext) k.setZero();
+      d.linearise_ext = true;
+      contact_generalised_force(m, grid, pts, params, q, v, d);
+      d.linearise_ext = false;
+      const std::vector<Mat6> A = stiffness ? d.K_ext : d.D_ext;
+      joint_space_matrix(m, d, A, out);
+    };
+    linearised(qd, false, J_D);
+    const double hv = 1e-6;
+    Eigen::MatrixXd fd(nb, nb);
+    for (int i = 0; i < nb; ++i) {
+      Eigen::VectorXd a = qd, b = qd;
+      a[i] += hv;
+      b[i] -= hv;
+      fd.col(i) = -(contact_generalised_force(m, grid, pts, params, q, a, d) -
+                    contact_generalised_force(m, grid, pts, params, q, b, d)) / (2 * hv);
+    }
+    ASSERT_GT(J_D.norm(), 0.0);
+    EXPECT_LE((fd - J_D).norm(), 1e-4 * J_D.norm()) << "pass " << pass << "\n" << fd << "\n\n" << J_D;
+
+    // K at rest, column of the insertion.
+    const Eigen::VectorXd rest = Eigen::VectorXd::Zero(nb);
+    linearised(rest, true, J_K);
+    const double hs = 1e-9;
+    Eigen::VectorXd a = q, b = q;
+    a[0] += hs;
+    b[0] -= hs;
+    const Eigen::VectorXd col = -(contact_generalised_force(m, grid, pts, params, a, rest, d) -
+                                  contact_generalised_force(m, grid, pts, params, b, rest, d)) / (2 * hs);
+    ASSERT_GT(J_K.col(0).norm(), 0.0);
+    EXPECT_LE((col - J_K.col(0)).norm(), 1e-4 * J_K.col(0).norm()) << col.transpose() << "\n" << J_K.col(0).transpose();
+  }
+}

@@ -8,16 +8,16 @@
 //            and still reaches the end
 // The measured figures are printed.
 //
-// Both tests are DISABLED_ (run them with --gtest_also_run_disabled_tests): the controllers do
-// not meet these figures yet. Measured on the aorta (12 links of 6 mm, 10 mm/s, to 79.1 mm):
-// passive peak 0.716 N, mean 0.0185 N, penetration 0.73 mm; follow peak 1.40 N, mean 0.027 N,
-// penetration 1.24 mm (its orders lag behind the advancing chain through the SMA response);
-// agents peak 0.716 N (the head's first impact, before any sensor can act), mean 0.0196 N; all
-// three reach the end, about 10 s of one core each. On the helix the head meets the grid's
-// border at the opening, where the entry is oblique, and the run stops on the divergence guard
-// (penetration 2.9 mm at t = 0.066 s).
+// The follow figure on the aorta is checked. The agents comparison and the helix are DISABLED_
+// (run them with --gtest_also_run_disabled_tests): they do not meet the figures yet. Measured
+// with the implicit integrator at 5e-4 s (12 links of 6 mm and 3 mm diameter, 10 mm/s, to
+// 79.1 mm; 0.1 s of one core per run): passive peak 4.6 mN, mean 0.10 mN, penetration
+// 0.0056 mm; follow peak 11.6 mN, penetration 0.012 mm; agents the same as passive (its
+// sensors, at 1 mN, hardly fire: in this wide aorta the passive chain barely touches, so there
+// is little for the agents to relieve). On the helix (radius 3 mm), the passive chain jams
+// after 11.3 s and the drive presses link 18 1.8 mm into the wall, deeper than its radius: the
+// run stops on the divergence guard.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <chrono>
 #include <cstdio>
@@ -31,6 +31,7 @@
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/distance_grid_io.hpp"
 #include "stages/simulate/duct_run.hpp"
+#include "tests/support/process.hpp"
 
 using namespace endoproto;
 using namespace endoproto::sim;
@@ -59,15 +60,9 @@ class Scratch {
 };
 
 // Runs an endoproto program; returns its stderr when it fails, "" on success.
-std::string run(const std::string& program, const std::string& args, const Scratch& dir) {
-  const std::string err = dir / (program + ".err");
-  const std::string cmd = (kBin / program).string() + " " + args + " > /dev/null 2> " + err;
-  const int status = std::system(cmd.c_str());
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
-  std::ifstream in(err);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return program + " failed: " + ss.str();
+std::string run(const std::string& program, const std::string& args) {
+  const endoproto::testing::RunResult r = endoproto::testing::run_program(program, args);
+  return r.exit_code == 0 ? "" : program + " failed: " + r.err;
 }
 
 bool have(const std::string& program) { return fs::exists(kBin / program); }
@@ -81,9 +76,9 @@ struct Duct {
 // centreline stage on the grid and mesh.
 std::string make_duct(const std::string& volume, const std::string& devoxelise_args, const Scratch& dir, Duct& duct) {
   std::string e = run("endoproto-devoxelise",
-                      volume + " " + devoxelise_args + " --mesh " + (dir / "mesh.vtp") + " --grid " + (dir / "grid.nrrd"), dir);
+                      volume + " " + devoxelise_args + " --mesh " + (dir / "mesh.vtp") + " --grid " + (dir / "grid.nrrd"));
   if (!e.empty()) return e;
-  e = run("endoproto-centreline", (dir / "grid.nrrd") + " --mesh " + (dir / "mesh.vtp") + " --out " + (dir / "centreline.json"), dir);
+  e = run("endoproto-centreline", (dir / "grid.nrrd") + " --mesh " + (dir / "mesh.vtp") + " --out " + (dir / "centreline.json"));
   if (!e.empty()) return e;
   duct.grid = read_distance_grid(dir / "grid.nrrd");
   duct.centreline = read_centreline(dir / "centreline.json");
@@ -109,11 +104,12 @@ struct Figures {
 Figures push(const Duct& duct, const ChainDesign& design, ControllerType controller, double depth_mm,
              double speed_mm_s) {
   SimulationModel model = model_from_design(design, "design");
-  const DuctEntry entry = duct_entry(duct.centreline, duct.grid, chain_length_mm(design), "centreline");
+  const DuctEntry entry = duct_entry(duct.centreline, duct.grid, chain_length_mm(design), 0.5 * design.links.diameter_mm, "centreline");
   place_at_entry(model, entry);
   DuctRunOptions o;
   o.sim.grid = &duct.grid;
-  o.sim.dt_s = stable_time_step(model, true);
+  o.sim.integrator = Integrator::Implicit;
+  o.sim.dt_s = implicit_time_step(model);
   o.sim.base = BaseDrive::Speed;
   o.sim.insertion_speed_m_s = speed_mm_s * 1e-3;
   o.sim.max_insertion_force_N = design.base.max_insertion_force_N;
@@ -136,7 +132,11 @@ void print(const char* duct, const char* name, const Figures& f) {
               f.r.max_centreline_deviation_mm, f.r.sma_energy_J, f.r.steps, f.wall_s);
 }
 
-void check_controllers(const char* name, const Duct& duct, double speed_mm_s) {
+struct Runs {
+  Figures passive, follow, agents;
+};
+
+Runs push_all(const char* name, const Duct& duct, double speed_mm_s, bool with_agents) {
   const DuctPath path = farthest_path(duct.centreline);
   const double longest = path.arc_mm.back();
   // The head stops one link short of the path's end (the duct's opening at the grid border).
@@ -145,39 +145,62 @@ void check_controllers(const char* name, const Duct& duct, double speed_mm_s) {
   const double depth = longest - 6.0;
   std::printf("[%s] longest path %.1f mm, %d links of 6 mm, pushed to %.1f mm at %.0f mm/s\n", name, longest, links,
               depth, speed_mm_s);
-  const Figures passive = push(duct, design, ControllerType::Passive, depth, speed_mm_s);
-  print(name, "passive", passive);
-  const Figures follow = push(duct, design, ControllerType::Follow, depth, speed_mm_s);
-  print(name, "follow", follow);
-  const Figures agents = push(duct, design, ControllerType::Agents, depth, speed_mm_s);
-  print(name, "agents", agents);
+  Runs r;
+  r.follow = push(duct, design, ControllerType::Follow, depth, speed_mm_s);
+  print(name, "follow", r.follow);
+  if (!with_agents) return r;
+  r.passive = push(duct, design, ControllerType::Passive, depth, speed_mm_s);
+  print(name, "passive", r.passive);
+  r.agents = push(duct, design, ControllerType::Agents, depth, speed_mm_s);
+  print(name, "agents", r.agents);
   std::printf("[%s] agents / passive: peak force %.3f, mean force %.3f\n", name,
-              agents.r.max_contact_force_N / passive.r.max_contact_force_N,
-              agents.r.mean_contact_force_N / passive.r.mean_contact_force_N);
+              r.agents.r.max_contact_force_N / r.passive.r.max_contact_force_N,
+              r.agents.r.mean_contact_force_N / r.passive.r.mean_contact_force_N);
+  return r;
+}
 
-  EXPECT_TRUE(follow.r.reached_target);
-  EXPECT_LT(follow.r.max_penetration_mm, 0.05);
-  EXPECT_TRUE(agents.r.reached_target);
-  EXPECT_GT(passive.r.max_contact_force_N, 0.0);  // the comparison needs contact to compare
-  EXPECT_LE(agents.r.max_contact_force_N, 0.7 * passive.r.max_contact_force_N);
-  EXPECT_LE(agents.r.mean_contact_force_N, 0.7 * passive.r.mean_contact_force_N);
+void check_follow(const Runs& r) {
+  EXPECT_TRUE(r.follow.r.reached_target);
+  EXPECT_LT(r.follow.r.max_penetration_mm, 0.05);
+}
+
+void check_agents(const Runs& r) {
+  EXPECT_TRUE(r.agents.r.reached_target);
+  EXPECT_GT(r.passive.r.max_contact_force_N, 0.0);  // the comparison needs contact to compare
+  EXPECT_LE(r.agents.r.max_contact_force_N, 0.7 * r.passive.r.max_contact_force_N);
+  EXPECT_LE(r.agents.r.mean_contact_force_N, 0.7 * r.passive.r.mean_contact_force_N);
+}
+
+// The scan's lumen segmentation (aorta-final-levelset.mha, on the scan's grid, negative inside),
+// devoxelised at its zero level as test_centreline_aorta does: the aorta and both iliac
+// arteries. The raw intensities (aorta.mha at the half-maximum level 1050) also bring in side
+// vessels narrower than the chain, where the farthest path would lead.
+std::string aorta_duct(const Scratch& dir, Duct& duct) {
+  return make_duct((kAorta / "aorta-final-levelset.mha").string(), "--inside below --iso 0 --threads 1", dir, duct);
 }
 
 }  // namespace
 
-TEST(Control, DISABLED_AortaFollowAvoidsTheWallAgentsRelieveIt) {
+TEST(Control, AortaFollowReachesTheEndOffTheWall) {
   if (!fs::exists(kAorta / "aorta.mha")) GTEST_SKIP() << "no " << kAorta;
   for (const char* p : {"endoproto-devoxelise", "endoproto-centreline"})
     if (!have(p)) GTEST_SKIP() << p << " is not built";
-  const Scratch dir("aorta");
+  const Scratch dir("aorta-follow");
   Duct duct;
-  // The scan's lumen segmentation (aorta-final-levelset.mha, on the scan's grid, negative
-  // inside), devoxelised at its zero level as test_centreline_aorta does: the aorta and both
-  // iliac arteries. The raw intensities (aorta.mha at the half-maximum level 1050) also bring in
-  // side vessels narrower than the chain, where the farthest path would lead.
-  const std::string e = make_duct((kAorta / "aorta-final-levelset.mha").string(), "--inside below --iso 0 --threads 1", dir, duct);
+  const std::string e = aorta_duct(dir, duct);
   ASSERT_TRUE(e.empty()) << e;
-  check_controllers("aorta", duct, 10.0);
+  check_follow(push_all("aorta", duct, 10.0, false));
+}
+
+TEST(Control, DISABLED_AortaAgentsRelieveTheWall) {
+  if (!fs::exists(kAorta / "aorta.mha")) GTEST_SKIP() << "no " << kAorta;
+  for (const char* p : {"endoproto-devoxelise", "endoproto-centreline"})
+    if (!have(p)) GTEST_SKIP() << p << " is not built";
+  const Scratch dir("aorta-agents");
+  Duct duct;
+  const std::string e = aorta_duct(dir, duct);
+  ASSERT_TRUE(e.empty()) << e;
+  check_agents(push_all("aorta", duct, 10.0, true));
 }
 
 TEST(Control, DISABLED_TortuousPhantomFollowAvoidsTheWallAgentsRelieveIt) {
@@ -186,12 +209,13 @@ TEST(Control, DISABLED_TortuousPhantomFollowAvoidsTheWallAgentsRelieveIt) {
   const Scratch dir("helix");
   const std::string e0 = run("endoproto-phantom",
                              "--shape helix --radius 3 --size 96,96,160 --spacing 0.5 --seed 5 --threads 1 --out " +
-                                 (dir / "volume.mha") + " --truth " + (dir / "truth"),
-                             dir);
+                                 (dir / "volume.mha") + " --truth " + (dir / "truth"));
   ASSERT_TRUE(e0.empty()) << e0;
   Duct duct;
   // Lumen 1000, background 100 (the phantom's defaults): the wall is at the 550 level.
   const std::string e = make_duct(dir / "volume.mha", "--iso 550 --threads 1", dir, duct);
   ASSERT_TRUE(e.empty()) << e;
-  check_controllers("helix", duct, 10.0);
+  const Runs r = push_all("helix", duct, 10.0, true);
+  check_follow(r);
+  check_agents(r);
 }

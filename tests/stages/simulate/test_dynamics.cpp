@@ -187,3 +187,61 @@ TEST(Dynamics, FiveLinkChainConservesEnergy) {
   worst = std::max(worst, std::abs(energy(y) - e0));
   EXPECT_LT(worst / scale, 1e-6) << "relative drift " << worst / scale;
 }
+
+TEST(Dynamics, JointSpaceSolveAgreesWithTheDenseRoute) {
+  // The O(N) solve of the implicit step, (sum_b J_b^T B_b J_b + diag(a)) x = r, against the dense
+  // matrix of the same body matrices (CRBA's recursion) and an LDLT solve. B_b = a body's
+  // inertia plus random positive semi-definite stiffness-like terms of comparable size, so the
+  // off-inertia part is exercised. Tolerance 1e-10 relative (round-off of two O(N) recursions
+  // against an O(N^3) factorisation on a 16-link chain).
+  std::mt19937 rng(11);
+  const ChainModel model = test_chain(15);
+  ChainData d(model);
+  const int nb = model.dofs();
+  const Eigen::VectorXd q = random_vector(rng, nb, 1.0), qd = Eigen::VectorXd::Zero(nb);
+  forward_kinematics(model, d, q, qd);
+  std::vector<Mat6> B(static_cast<size_t>(nb));
+  for (int b = 0; b < nb; ++b) {
+    Eigen::Matrix<double, 6, 3> G;
+    for (int k = 0; k < 18; ++k) G(k % 6, k / 6) = random_vector(rng, 1, 1.0)[0];
+    B[b] = model.spatial_inertia[b] + 1e-4 * G * G.transpose();
+  }
+  std::vector<double> arm(static_cast<size_t>(nb));
+  for (int b = 0; b < nb; ++b) arm[b] = 1e-7 * (1 + b % 3);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nb, nb);
+  joint_space_matrix(model, d, B, H);
+  for (int b = 0; b < nb; ++b) H(b, b) += arm[b];
+  const Eigen::VectorXd r = random_vector(rng, nb, 1e-3);
+  Eigen::VectorXd x(nb);
+  EXPECT_EQ(solve_joint_space(model, d, B, arm.data(), r, false, 0.0, x), 0.0);
+  const Eigen::VectorXd dense = H.ldlt().solve(r);
+  EXPECT_LE((x - dense).norm(), 1e-10 * dense.norm());
+
+  // Joint 0 imposed: the other rows hold, and the reaction closes row 0.
+  const double x0 = 0.37 * dense[0];
+  const double reaction = solve_joint_space(model, d, B, arm.data(), r, true, x0, x);
+  EXPECT_EQ(x[0], x0);
+  const Eigen::VectorXd residual = H * x - r;
+  EXPECT_LE(residual.tail(nb - 1).norm(), 1e-10 * r.norm());
+  EXPECT_NEAR(reaction, residual[0], 1e-10 * std::abs(residual[0]) + 1e-16);
+  // With the spatial inertias, the matrix is the mass matrix itself.
+  crba(model, d);
+  joint_space_matrix(model, d, model.spatial_inertia, H);
+  EXPECT_LE((H - d.M).norm(), 1e-14 * d.M.norm());
+}
+
+TEST(Spatial, InertiaToParentIsTheCongruenceByTheMotionTransform) {
+  // The block formula against X^T I X with the 6x6 motion-transform matrix, for a random
+  // transform and a random symmetric matrix (an inertia plus stiffness-like terms). 1e-12
+  // relative: a few 3x3 products against two 6x6 ones.
+  std::mt19937 rng(5);
+  Transform X;
+  X.E = Eigen::AngleAxisd(1.1, Vec3(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  X.r = Vec3(0.004, -0.002, 0.009);
+  Mat6 G;
+  for (int k = 0; k < 36; ++k) G(k % 6, k / 6) = random_vector(rng, 1, 1.0)[0];
+  const Mat6 I = G * G.transpose() + spatial_inertia(0.01, Vec3(0.001, 0.002, 0.003), Mat3::Identity() * 1e-6);
+  const Mat6 M = X.motion_matrix();
+  const Mat6 expected = M.transpose() * I * M;
+  EXPECT_LE((X.inertia_to_parent(I) - expected).norm(), 1e-12 * expected.norm());
+}

@@ -90,10 +90,11 @@ TEST(Simulator, StaticSmaTorqueIsLeverArmTimesForceDifference) {
   EXPECT_NEAR(sim.martensite_fraction(1, 1), 0.0, 1e-12);
 }
 
-TEST(Simulator, LinkOnAWallUnderGravitySettlesAtWeightOverStiffness) {
-  // One link standing on its tip on the floor z = 0, the base prismatic joint vertical and free:
-  // the weight of carriage and link rests on the tip's rim and centre points, all at one depth:
-  // delta = (m_carriage + m_link) g / (n k).
+// One link standing on its tip on the floor z = 0, the base prismatic joint vertical and free:
+// the weight of carriage and link rests on the tip's rim and centre points, all at one depth:
+// delta = (m_carriage + m_link) g / (n k). Integrated for 1 s; truth m g / k, tolerance 1 % (the
+// issue's figure), reached with the grid exact for a plane.
+static void check_settles_on_the_floor(Integrator integrator, double dt_s) {
   ChainDesign d = design(1);
   d.contact.friction_coefficient = 0.0;
   SimulationModel m = model_from_design(d);
@@ -105,17 +106,27 @@ TEST(Simulator, LinkOnAWallUnderGravitySettlesAtWeightOverStiffness) {
   o.base = BaseDrive::Force;
   o.insertion_force_N = 0.0;
   o.gravity_world = Vec3(0, 0, -9.81);
-  o.dt_s = 1e-5;
+  o.integrator = integrator;
+  o.dt_s = dt_s;
   Simulation sim(m, o);
-  for (int k = 0; k < 100000; ++k) sim.step();  // 1 s
-  sim.step();
+  for (long k = 0, n = std::lround(1.0 / dt_s); k <= n; ++k) sim.step();
   const int n_points = m.points_per_ring + 1;
   const double weight = (m.chain.mass_kg[0] + m.chain.mass_kg[1]) * 9.81;
   const double expected = weight / (n_points * m.contact.stiffness_N_m);
   EXPECT_EQ(sim.contact().active_points, n_points);
-  // Truth m g / k; tolerance 1% (the figure), reached with the grid exact for a plane.
   EXPECT_NEAR(sim.contact().max_penetration_m, expected, 0.01 * expected);
   EXPECT_NEAR(sim.contact().total_normal_force_N, weight, 0.01 * weight);
+}
+
+TEST(Simulator, LinkOnAWallUnderGravitySettlesAtWeightOverStiffness) {
+  check_settles_on_the_floor(Integrator::RK4, 1e-5);
+}
+
+TEST(Simulator, ImplicitStepSettlesOnTheWallAtWeightOverStiffnessWithLargeSteps) {
+  // The same equilibrium from the linearly implicit step at 1 ms, over twenty times the
+  // explicit schemes' stable step for this contact.
+  ASSERT_GT(1e-3, 20 * stable_time_step(model_from_design(design(1)), true, Integrator::RK4));
+  check_settles_on_the_floor(Integrator::Implicit, 1e-3);
 }
 
 TEST(Simulator, PrescribedInsertionRampsToTheSpeedAndReportsTheDriveForce) {
@@ -196,4 +207,27 @@ TEST(Simulator, StepAllocatesNothing) {
   const long before = g_allocations.load();
   for (int k = 0; k < 200; ++k) sim.step();
   EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(Simulator, ImplicitStepFollowsThePrescribedSpeedAndAllocatesNothing) {
+  SimulationModel m = model_from_design(design(15));
+  const DistanceGrid grid = floor_grid(201);
+  m.chain.base_position_m = Vec3(0, 0, -0.0002);
+  SimulationOptions o;
+  o.grid = &grid;
+  o.base = BaseDrive::Speed;
+  o.insertion_speed_m_s = 1e-3;
+  o.gravity_world = Vec3(0, 0, -9.81);
+  o.integrator = Integrator::Implicit;
+  o.dt_s = 1e-3;
+  Simulation sim(m, o);
+  sim.set_joint_orders(Eigen::VectorXd::Constant(16, 0.1));
+  sim.step();
+  const long before = g_allocations.load();
+  for (int k = 0; k < 200; ++k) sim.step();
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  // After the 50 ms ramp the carriage moves at the commanded speed exactly: its velocity is
+  // imposed at the end of every step.
+  EXPECT_NEAR(sim.qd()[0], 1e-3, 1e-15);
+  EXPECT_TRUE(std::isfinite(sim.drive_force_N()));
 }
