@@ -17,10 +17,14 @@ DESIGN := $(TOP)/samples/designs/short-10-links.json
 CONTROLLERS := passive follow agents
 SIM_ARGS := --duration 6 --insertion-speed 8
 ENDOSCOPE_EVERY := 50
-LEVELS := 1
+# All three levels; the mechanical ones with small budgets (the optimiser's defaults, 16 x 10 and
+# 12 x 8, take minutes): a level-2 evaluation costs about 0.6 s of CPU, a level-3 one 0.2 s.
+LEVELS := 1 2 3
 # The inspection target: 10 mm into the iliac branch towards patient right (45 mm from the source).
 OPT_TARGET := --target=-226.0,-133.3,23.4
 GA_ARGS := --population 40 --generations 30 --seed 1
+GA_ARGS_2 := --population 8 --generations 3 --seed 1
+GA_ARGS_3 := --population 8 --generations 3 --seed 1
 OVERVIEW := yes
 SNAPSHOTS := yes
 SNAPSHOT_TIMES := 1.5,3,4.5,6

@@ -8,11 +8,15 @@ DESIGN := $(TOP)/samples/designs/short-10-links.json
 CONTROLLERS := passive follow agents
 SIM_ARGS := --duration 4 --insertion-speed 8
 ENDOSCOPE_EVERY := 50
-LEVELS := 1
+# All three levels; the mechanical ones with small budgets (the optimiser's defaults, 16 x 10 and
+# 12 x 8, take minutes): a level-2 evaluation costs about 0.6 s of CPU, a level-3 one 0.2 s.
+LEVELS := 1 2 3
 # The inspection target: the duct axis 45 mm from the source, between the two bends, so that the
 # optimised chain still fits in the duct for its simulation.
 OPT_TARGET := --target 6.8,0,6.1
 GA_ARGS := --population 16 --generations 8 --seed 1
+GA_ARGS_2 := --population 8 --generations 3 --seed 1
+GA_ARGS_3 := --population 8 --generations 3 --seed 1
 OVERVIEW := yes
 SNAPSHOTS := yes
 SNAPSHOT_TIMES := 1,2,3,4

@@ -75,8 +75,7 @@ void copy_run(const DuctRunMeasures& m, MechanicalFigures& f) {
 MechanicalSettings default_mechanical_settings(int level) {
   MechanicalSettings s;
   s.level = level;
-  s.duct.integrator = sim::Integrator::SemiImplicit;
-  if (level == 3) s.duct.dt_s = 3e-5;
+  s.duct.integrator = level == 3 ? sim::Integrator::Implicit : sim::Integrator::SemiImplicit;
   return s;
 }
 

@@ -33,11 +33,10 @@
 //   links touch the wall lightly and briefly). Reaching weighs most: falling short by 5 % of the
 //   arc costs 1, more than the three other terms of the reference together, so a design that
 //   stops before the target never beats one that reaches it by saving force or energy.
-//   The contact run integrates with the semi-implicit scheme at 3e-5 s (DuctRunSettings::dt_s):
-//   on the aorta with the reference design, RK4 at the simulator's default stable step
-//   (1.7e-5 s) gives peak force 40.8 mN, energy 16.018 J, deviation 4.378 mm in 24.7 s of CPU;
-//   semi-implicit at its default step (1.2e-5 s) the same to 3 digits in 10.1 s; at 3e-5 s 41.9 mN,
-//   16.017 J, 4.377 mm in 4.6 s.
+//   The contact run integrates with the simulator's implicit scheme at its step, 5e-4 s (the
+//   default of endoproto-simulate in a duct, whose figures on the aorta stay within 0.3 % of
+//   RK4 at its stable step of 2e-5 s; see stages/simulate/simulator.hpp). It used the
+//   semi-implicit scheme at 3e-5 s before, 17 times the steps.
 // Every term's weight and scale is a setting (MechanicalWeights) and is written in the report.
 #pragma once
 
@@ -81,18 +80,21 @@ struct MechanicalSettings {
   double diverged_cost = 1000.0;
 };
 
-// The documented settings of a level: both integrate semi-implicitly, level 2 at the stable
-// step without contact (1e-4 s for most designs), level 3 at 3e-5 s (see above). Semi-implicit
-// because it takes the sheath damping implicitly: with RK4 the stable step falls as the damping
+// The documented settings of a level: level 2 integrates semi-implicitly at the stable step
+// without contact (1e-4 s for most designs), level 3 implicitly at 5e-4 s (see above). Level 2
+// keeps the semi-implicit scheme because its step experiment measures overshoot, which the
+// implicit scheme's numerical damping would lower, and semi-implicit because it takes the
+// sheath damping implicitly: with RK4 the stable step falls as the damping
 // gene grows (c / I of a 4 mm link reaches 7.7e4 /s at 0.05 N mm s/rad, a 1.8e-5 s step), which
 // made a candidate's cost vary fivefold with one gene; semi-implicit, a step costs one
 // derivative instead of four and its bound comes from the springs alone.
 //
 // Default budgets (endoproto-optimise): level 2 population 16 x 10 generations (166
 // evaluations), level 3 12 x 8 (100). Measured on the aorta (left iliac branch, 9-11 links,
-// 5 mm/s): level 2 100 s of CPU for the 166 (0.6 s each), level 3 3.4 s of CPU per evaluation
-// (about 340 s for the 100): together under 4 minutes on 2 unshared cores. The report's
-// cpu_time_s and scripts/bench-optimise give the figures of a run.
+// 5 mm/s): level 2 100 s of CPU for the 166 (0.6 s each); level 3 3.4 s of CPU per evaluation
+// with the former semi-implicit step at 3e-5 s, 0.18 s with the implicit step at 5e-4 s (the
+// 100: 18 s of CPU, 24 s of wall time on 2 shared cores). The report's cpu_time_s and
+// scripts/bench-optimise give the figures of a run.
 MechanicalSettings default_mechanical_settings(int level);
 
 // Everything an evaluation measures, in figure_names() order. NaN where a figure does not apply

@@ -71,8 +71,14 @@ MechanicalTask::MechanicalTask(Trajectory trajectory, const DistanceGrid* grid, 
 
 DuctRunMeasures MechanicalTask::run(const ChainDesign& design, bool contact, const DuctRunSettings& s) const {
   sim::SimulationModel model = sim::model_from_design(design, "design");
-  sim::place_at_entry(model, entry_);
   const bool with_grid = contact && grid_ != nullptr;
+  // The introducer reaches as far into the duct as endoproto-simulate's does for this chain (a
+  // chain that never clears the entry starts in contact, and the cost says so).
+  sim::DuctEntry entry = entry_;
+  if (with_grid)
+    entry.introducer_depth_mm =
+        std::max(0.0, sim::introducer_depth_mm(path_.branches.front(), *grid_, entry_, 0.5 * design.links.diameter_mm));
+  sim::place_at_entry(model, entry);
   DuctRunMeasures m;
   m.dt_s = s.dt_s > 0.0 ? std::min(s.dt_s, sim::stable_time_step(model, false, s.integrator))
                         : sim::stable_time_step(model, with_grid, s.integrator);
@@ -91,7 +97,7 @@ DuctRunMeasures MechanicalTask::run(const ChainDesign& design, bool contact, con
   o.depth_mm = m.depth_mm;
   o.sample_period_s = s.sample_period_s;
   o.controller = design.controller.type;
-  m.run = sim::run_in_duct(model, path_, entry_, o);
+  m.run = sim::run_in_duct(model, path_, entry, o);
 
   // Tracking and reach from the recorded joint angles through the same model's kinematics.
   const ChainTrajectory& t = m.run.trajectory;

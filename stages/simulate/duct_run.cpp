@@ -41,15 +41,8 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
   if (!found || !(e.tangent.norm() > 0.5))
     fail(where, "branches", "no branch leaves the source with a defined tangent");
   e.tangent.normalize();
-  const double clearance_mm = link_radius_mm + kEntryClearanceMarginMm;
-  bool cleared = false;
-  for (const CentrelinePoint& p : c.branches[entry_branch].points)
-    if (grid.distance(p.position_mm) <= -clearance_mm) {
-      e.introducer_depth_mm = std::max(0.0, (p.position_mm - e.source_mm).dot(e.tangent));
-      cleared = true;
-      break;
-    }
-  if (!cleared)
+  e.introducer_depth_mm = introducer_depth_mm(c.branches[entry_branch], grid, e, link_radius_mm);
+  if (e.introducer_depth_mm < 0.0)
     fail(where, "branches[" + std::to_string(entry_branch) + "]",
          "the duct never clears the chain's radius plus " + std::to_string(kEntryClearanceMarginMm) +
              " mm along the branch leaving the source: narrower than the chain at its entry");
@@ -59,6 +52,15 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
                              std::to_string(e.longest_path_mm) +
                              " mm): more links than the duct can hold (or a shorter --depth or --duration)");
   return e;
+}
+
+double introducer_depth_mm(const CentrelineBranch& branch, const DistanceGrid& grid, const DuctEntry& entry,
+                           double link_radius_mm) {
+  const double clearance_mm = link_radius_mm + kEntryClearanceMarginMm;
+  for (const CentrelinePoint& p : branch.points)
+    if (grid.distance(p.position_mm) <= -clearance_mm)
+      return std::max(0.0, (p.position_mm - entry.source_mm).dot(entry.tangent));
+  return -1.0;
 }
 
 void place_at_entry(SimulationModel& model, const DuctEntry& entry) {

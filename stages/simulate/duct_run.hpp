@@ -42,6 +42,13 @@ inline constexpr double kEntryClearanceMarginMm = 0.5;
 DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushed_length_mm,
                      double link_radius_mm, std::string_view where);
 
+// The introducer depth (see DuctEntry) for a chain of radius link_radius_mm entering at
+// entry.source_mm along entry.tangent: the depth of the first point of `branch` (from the
+// source) where the grid's distance clears the radius plus kEntryClearanceMarginMm; -1 when no
+// point clears it.
+double introducer_depth_mm(const CentrelineBranch& branch, const DistanceGrid& grid, const DuctEntry& entry,
+                           double link_radius_mm);
+
 // Places the chain's base behind the entry so that the straight chain ends at the source, and
 // the contact's entry plane at the introducer's end.
 void place_at_entry(SimulationModel& model, const DuctEntry& entry);

@@ -4,9 +4,9 @@
 On the sample case s-tube (with a shorter push and GA budget, given on the command line):
   1. make -j2 builds every artefact and report.html;
   2. a second make has nothing to do (make -q says up to date, make -n prints no command);
-  3. with other GA settings, make -n prints exactly the optimiser and what depends on it (the
-     optimised design's simulation, the convergence and joint plots, the report), and the dry run
-     leaves the parameter stamps untouched;
+  3. with other level-1 GA settings, make -n prints exactly the optimiser's three levels and what
+     depends on them (the optimised design's simulation, the convergence and joint plots, the
+     report), and the dry run leaves the parameter stamps untouched;
   4. running it rewrites exactly those artefacts (modification times), and make is again a no-op.
 
   test_pipeline_make.py --bin BUILD/bin --work DIR
@@ -18,7 +18,7 @@ import subprocess
 import sys
 
 TOP = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-FAST = ["SIM_ARGS=--duration 1.5 --insertion-speed 8 --integrator semi-implicit --dt 2e-4",
+FAST = ["SIM_ARGS=--duration 1.5 --insertion-speed 8",
         "ENDOSCOPE_EVERY=50", "SNAPSHOT_TIMES=0.5,1.5"]
 GA_A = "GA_ARGS=--population 8 --generations 3 --seed 1"
 GA_B = "GA_ARGS=--population 8 --generations 4 --seed 1"
@@ -75,9 +75,10 @@ def main():
     subprocess.run(["rm", "-rf", out], check=True)
     make(args, out, GA_A, "-j2")
     for name in ["volume.mha", "mask.nrrd", "mesh.vtp", "grid.nrrd", "centreline.vtp", "sim/passive.csv",
-                 "sim/follow.csv", "opt/level1.json", "opt/level1-history.csv", "sim/optimised.csv",
-                 "pictures/slices/slices.json", "pictures/joints-follow.png", "pictures/convergence-1.png",
-                 "report.html"]:
+                 "sim/follow.csv", "sim/agents.csv", "opt/level1.json", "opt/level1-history.csv",
+                 "opt/level2.json", "opt/level3.json", "opt/level3-history.csv", "sim/optimised.csv",
+                 "pictures/slices/slices.json", "pictures/joints-follow.png", "pictures/joints-agents.png",
+                 "pictures/convergence-1.png", "pictures/convergence-3.png", "report.html"]:
         if not os.path.isfile(os.path.join(out, name)):
             failures.append(f"artefact {name} missing after make")
 
@@ -88,11 +89,13 @@ def main():
     if again:
         failures.append(f"make -n after a successful make would run {again}")
 
-    # 3. Other GA settings: the dry run names the optimiser and its dependents only.
+    # 3. Other level-1 GA settings: the dry run names the optimiser and its dependents only: the
+    #    three levels (each starts from the one before), their plots, the optimised design's run.
     stamp = os.path.join(out, "params", "optimise-1")
     stamp_before = (open(stamp).read(), os.stat(stamp).st_mtime_ns)
     dry = commands(make(args, out, GA_B, "-n").stdout)
-    expected = sorted(["endoproto-optimise", "plot-convergence", "endoproto-simulate", "plot-joints", "make-report"])
+    expected = sorted(["endoproto-optimise"] * 3 + ["plot-convergence"] * 3 +
+                      ["endoproto-simulate", "plot-joints", "make-report"])
     if sorted(dry) != expected:
         failures.append(f"make -n with new GA settings would run {sorted(dry)}, expected {expected}")
     if (open(stamp).read(), os.stat(stamp).st_mtime_ns) != stamp_before:
@@ -105,12 +108,12 @@ def main():
     make(args, out, GA_B, "-j2")
     after = artefacts(out)
     changed = sorted(k for k in after if before.get(k) != after[k])
-    allowed_prefixes = ("opt/level1", "sim/optimised.", "pictures/convergence-1.png", "pictures/joints-optimised.png",
+    allowed_prefixes = ("opt/level", "sim/optimised.", "pictures/convergence-", "pictures/joints-optimised.png",
                         "report.html", "pictures/report-")
     unexpected = [k for k in changed if not k.startswith(allowed_prefixes)]
     if unexpected:
         failures.append(f"new GA settings rewrote artefacts outside the optimiser's dependents: {unexpected}")
-    for k in ["opt/level1.json", "opt/level1-history.csv", "sim/optimised.csv", "report.html"]:
+    for k in ["opt/level1.json", "opt/level1-history.csv", "opt/level3.json", "sim/optimised.csv", "report.html"]:
         if k not in changed:
             failures.append(f"new GA settings did not rewrite {k}")
     if make(args, out, GA_B, "-q", check=False).returncode != 0:

@@ -178,7 +178,7 @@ TEST(MechanicalCli, TheBestDesignReplaysInEndoprotoSimulateWithTheReportedFigure
   std::ostringstream args;
   args.precision(17);
   args << "--grid " << q(phantom().grid) << " --centreline " << q(phantom().centreline) << " --design "
-       << q(d / "replay-best.json") << " --controller follow --integrator semi-implicit --dt "
+       << q(d / "replay-best.json") << " --controller follow --integrator " << best["integrator"].get<std::string>() << " --dt "
        << best["dt_s"].get<double>() << " --depth " << best["depth_mm"].get<double>() << " --duration "
        << best["duration_s"].get<double>() << " --out " << q(d / "replay.csv") << " --report "
        << q(d / "replay-sim.json");

@@ -61,7 +61,7 @@ TEST(MechanicalObjective, InAStraightTubeTheChainFollowsExactlyWithoutContactOrH
     EXPECT_EQ(f.max_contact_force_N, 0.0) << level;
     if (level == 3) {
       EXPECT_NEAR(f.cost, 0.0, 1e-9);  // reached, no force, no energy
-      EXPECT_EQ(f.dt_s, 3e-5);
+      EXPECT_EQ(f.dt_s, 5e-4);  // the documented level-3 step: the implicit integrator's
     }
   }
 }
