@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--report", report_path, "Report (JSON): branches, lengths, radii, tortuosity, timings");
-  app.add_option("--threads", options.threads, "Threads for the centring (0: all cores)")
+  app.add_option("--threads", options.threads, "Threads: the centring in parallel, the geodesic distances beside the weighted paths (0: all cores)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
 
