@@ -48,6 +48,13 @@ foreach(dir ${ENDOPROTO_STAGE_TEST_DIRS})
   endif()
 endforeach()
 
+# The no-allocation checks count heap allocations through one replaced global operator new.
+foreach(t test_simulator test_self_collision)
+  if(TARGET ${t})
+    target_sources(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/allocation_counter.cpp)
+  endif()
+endforeach()
+
 # Peer tests: real third-party readers (python3-vtk9, python3-nibabel) read what we write.
 # Debian's interpreter is named explicitly: the peers are Debian packages, and a user's PATH may
 # put another python3 first.

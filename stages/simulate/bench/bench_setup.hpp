@@ -9,9 +9,12 @@
 // longer than the duct is fine for a benchmark that stops at a depth the duct holds.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "formats/centreline.hpp"
 #include "formats/centreline_io/centreline_io.hpp"
@@ -32,6 +35,24 @@ struct BenchCase {
   double entry_arc_mm = 0.0;
   DuctEntry entry;
 };
+
+// The rate figures both benchmarks print for a run: wall-clock and CPU real-time factor,
+// microseconds per step and steps per second, and the depth reached.
+inline void put_rates(nlohmann::json& j, double wall_s, double cpu_s, long steps, double simulated_s,
+                      double depth_mm) {
+  const double n = static_cast<double>(std::max(1L, steps));
+  j["wall_time_s"] = wall_s;
+  j["steps"] = steps;
+  j["simulated_time_s"] = simulated_s;
+  j["real_time_factor"] = simulated_s / wall_s;
+  j["us_per_step"] = 1e6 * wall_s / n;
+  j["steps_per_s"] = static_cast<double>(steps) / wall_s;
+  j["cpu_time_s"] = cpu_s;
+  j["cpu_real_time_factor"] = simulated_s / cpu_s;
+  j["cpu_us_per_step"] = 1e6 * cpu_s / n;
+  j["cpu_steps_per_s"] = static_cast<double>(steps) / cpu_s;
+  j["reached_depth_mm"] = depth_mm;
+}
 
 inline BenchCase load_case(const std::string& design_path, const std::string& grid_path,
                            const std::string& centreline_path, Frame centreline_frame) {

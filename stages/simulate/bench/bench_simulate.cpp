@@ -80,17 +80,7 @@ RunFigures run_once(const bench::BenchCase& c, const SimulationOptions& so, doub
 
 json figures_json(const RunFigures& f) {
   json j;
-  j["wall_time_s"] = f.wall_s;
-  j["steps"] = f.steps;
-  j["simulated_time_s"] = f.simulated_s;
-  j["real_time_factor"] = f.simulated_s / f.wall_s;
-  j["us_per_step"] = 1e6 * f.wall_s / static_cast<double>(std::max(1L, f.steps));
-  j["steps_per_s"] = static_cast<double>(f.steps) / f.wall_s;
-  j["cpu_time_s"] = f.cpu_s;
-  j["cpu_real_time_factor"] = f.simulated_s / f.cpu_s;
-  j["cpu_us_per_step"] = 1e6 * f.cpu_s / static_cast<double>(std::max(1L, f.steps));
-  j["cpu_steps_per_s"] = static_cast<double>(f.steps) / f.cpu_s;
-  j["reached_depth_mm"] = f.depth_mm;
+  bench::put_rates(j, f.wall_s, f.cpu_s, f.steps, f.simulated_s, f.depth_mm);
   j["links_inside"] = f.links_inside;
   j["max_penetration_mm"] = f.max_penetration_mm;
   j["max_total_contact_force_N"] = f.max_total_force_N;

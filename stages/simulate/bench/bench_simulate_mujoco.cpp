@@ -218,17 +218,7 @@ int main(int argc, char** argv) {
       }
       json j;
       j["wall_boxes"] = boxes;
-      j["wall_time_s"] = best.wall_s;
-      j["steps"] = best.steps;
-      j["simulated_time_s"] = best.simulated_s;
-      j["real_time_factor"] = best.simulated_s / best.wall_s;
-      j["us_per_step"] = 1e6 * best.wall_s / static_cast<double>(std::max(1L, best.steps));
-      j["steps_per_s"] = static_cast<double>(best.steps) / best.wall_s;
-      j["cpu_time_s"] = best.cpu_s;
-      j["cpu_real_time_factor"] = best.simulated_s / best.cpu_s;
-      j["cpu_us_per_step"] = 1e6 * best.cpu_s / static_cast<double>(std::max(1L, best.steps));
-      j["cpu_steps_per_s"] = static_cast<double>(best.steps) / best.cpu_s;
-      j["reached_depth_mm"] = best.depth_mm;
+      bench::put_rates(j, best.wall_s, best.cpu_s, best.steps, best.simulated_s, best.depth_mm);
       j["mean_contacts"] = best.mean_contacts;
       j["max_contacts"] = best.max_contacts;
       out[wall ? "contact" : "free"] = j;

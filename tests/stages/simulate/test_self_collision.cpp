@@ -3,28 +3,20 @@
 // the switch is off), no allocation in the step with pairs in contact.
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <new>
 #include <numbers>
 
 #include "stages/simulate/dynamics.hpp"
 #include "stages/simulate/self_collision.hpp"
 #include "stages/simulate/simulator.hpp"
+#include "tests/support/allocation_counter.hpp"
 
 using namespace endoproto;
 using namespace endoproto::sim;
 
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+using endoproto::testing::allocation_count;
 
 namespace {
 
@@ -200,8 +192,8 @@ TEST(SelfCollision, StepWithLinksInContactAllocatesNothing) {
   const long steps = std::lround(3.0 / o.dt_s);
   for (long k = 0; k < steps; ++k) sim.step();
   ASSERT_GT(sim.self_contact().active_pairs, 0);
-  const long before = g_allocations.load();
+  const long before = allocation_count();
   for (int k = 0; k < 200; ++k) sim.step();
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(allocation_count() - before, 0);
   EXPECT_GT(sim.self_contact().narrow_phase_pairs, 0);
 }

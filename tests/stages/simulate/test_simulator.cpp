@@ -1,26 +1,18 @@
 // The Simulation loop: SMA torque sign, servo, contact settling, drive, divergence, no allocation.
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
-#include <new>
+#include <memory>
 #include <numbers>
 
 #include "stages/simulate/simulator.hpp"
+#include "tests/support/allocation_counter.hpp"
 
 using namespace endoproto;
 using namespace endoproto::sim;
 
-// Counts heap allocations so a test can assert that step() makes none.
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+using endoproto::testing::allocation_count;
 
 namespace {
 
@@ -190,44 +182,40 @@ TEST(Simulator, DivergenceNamesTimeLinkAndCause) {
   EXPECT_THROW(sim2.step(), SimulationError);
 }
 
-TEST(Simulator, StepAllocatesNothing) {
-  // The chain stands up from the floor, its base just inside it, within a grid 190 mm tall.
+// The chain stands up from the floor, its base just inside it, within a grid 190 mm tall,
+// pushed at 1 mm/s with every joint ordered 0.1 rad; `steps` steps after the first one. Returns
+// the allocations those steps made.
+static long allocations_of_a_push(Integrator integrator, double dt_s, int steps,
+                                  std::unique_ptr<Simulation>* out = nullptr) {
+  static const DistanceGrid grid = floor_grid(201);
   SimulationModel m = model_from_design(design(15));
-  const DistanceGrid grid = floor_grid(201);
   m.chain.base_position_m = Vec3(0, 0, -0.0002);
   SimulationOptions o;
   o.grid = &grid;
   o.base = BaseDrive::Speed;
   o.insertion_speed_m_s = 1e-3;
   o.gravity_world = Vec3(0, 0, -9.81);
-  Simulation sim(m, o);
-  Eigen::VectorXd orders = Eigen::VectorXd::Constant(16, 0.1);
-  sim.set_joint_orders(orders);
-  sim.step();
-  const long before = g_allocations.load();
-  for (int k = 0; k < 200; ++k) sim.step();
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  o.integrator = integrator;
+  if (dt_s > 0) o.dt_s = dt_s;
+  auto sim = std::make_unique<Simulation>(m, o);
+  sim->set_joint_orders(Eigen::VectorXd::Constant(16, 0.1));
+  sim->step();
+  const long before = allocation_count();
+  for (int k = 0; k < steps; ++k) sim->step();
+  const long made = allocation_count() - before;
+  if (out) *out = std::move(sim);
+  return made;
+}
+
+TEST(Simulator, StepAllocatesNothing) {
+  EXPECT_EQ(allocations_of_a_push(Integrator::RK4, 0.0, 200), 0);
 }
 
 TEST(Simulator, ImplicitStepFollowsThePrescribedSpeedAndAllocatesNothing) {
-  SimulationModel m = model_from_design(design(15));
-  const DistanceGrid grid = floor_grid(201);
-  m.chain.base_position_m = Vec3(0, 0, -0.0002);
-  SimulationOptions o;
-  o.grid = &grid;
-  o.base = BaseDrive::Speed;
-  o.insertion_speed_m_s = 1e-3;
-  o.gravity_world = Vec3(0, 0, -9.81);
-  o.integrator = Integrator::Implicit;
-  o.dt_s = 1e-3;
-  Simulation sim(m, o);
-  sim.set_joint_orders(Eigen::VectorXd::Constant(16, 0.1));
-  sim.step();
-  const long before = g_allocations.load();
-  for (int k = 0; k < 200; ++k) sim.step();
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  std::unique_ptr<Simulation> sim;
+  EXPECT_EQ(allocations_of_a_push(Integrator::Implicit, 1e-3, 200, &sim), 0);
   // After the 50 ms ramp the carriage moves at the commanded speed exactly: its velocity is
   // imposed at the end of every step.
-  EXPECT_NEAR(sim.qd()[0], 1e-3, 1e-15);
-  EXPECT_TRUE(std::isfinite(sim.drive_force_N()));
+  EXPECT_NEAR(sim->qd()[0], 1e-3, 1e-15);
+  EXPECT_TRUE(std::isfinite(sim->drive_force_N()));
 }
