@@ -5,19 +5,16 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
-#include <array>
 #include <cctype>
 #include <cstdint>
-#include <cstring>
-#include <fstream>
 #include <optional>
-#include <set>
 #include <string>
 #include <vector>
 
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/image_geometry.hpp"
+#include "formats/volume_io/slice_header.hpp"
 #include "formats/volume_io/volume_io.hpp"
 
 namespace endoproto {
@@ -126,93 +123,6 @@ std::vector<fs::path> list_slice_files(const fs::path& pattern) {
   return files;
 }
 
-std::uint32_t get_u32(const unsigned char* p, bool little) {
-  return little ? std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 |
-                      std::uint32_t(p[3]) << 24
-                : std::uint32_t(p[3]) | std::uint32_t(p[2]) << 8 | std::uint32_t(p[1]) << 16 |
-                      std::uint32_t(p[0]) << 24;
-}
-
-std::uint32_t get_u16(const unsigned char* p, bool little) {
-  return little ? std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 : std::uint32_t(p[1]) | std::uint32_t(p[0]) << 8;
-}
-
-struct SliceSize {
-  std::int64_t width = 0, height = 0;
-};
-
-// Width and height of each page from the file headers alone (PNG IHDR, the chain of TIFF
-// directories), so sizes can be checked against the limits and the first slice before any pixel
-// is decoded. Stops early (fewer entries, possibly none) where the header is not understood; the
-// caller then learns the remaining sizes by decoding.
-std::vector<SliceSize> peek_page_sizes(const fs::path& path, std::int64_t max_pages) {
-  std::vector<SliceSize> sizes;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return sizes;
-  unsigned char h[24];
-  in.read(reinterpret_cast<char*>(h), sizeof h);
-  if (in.gcount() < 8) return sizes;
-  static const unsigned char png_signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (std::memcmp(h, png_signature, 8) == 0) {
-    if (in.gcount() == 24 && std::memcmp(h + 12, "IHDR", 4) == 0)
-      sizes.push_back({get_u32(h + 16, false), get_u32(h + 20, false)});
-    return sizes;
-  }
-  const bool little = h[0] == 'I' && h[1] == 'I';
-  if (!little && !(h[0] == 'M' && h[1] == 'M')) return sizes;
-  if (get_u16(h + 2, little) != 42) return sizes;  // 43 is BigTIFF: left to the decoder
-  std::uint32_t ifd = get_u32(h + 4, little);
-  std::set<std::uint32_t> visited;  // a directory chain that loops must not loop here
-  while (ifd != 0 && static_cast<std::int64_t>(sizes.size()) < max_pages && visited.insert(ifd).second) {
-    in.clear();
-    in.seekg(ifd);
-    unsigned char bytes[12];
-    if (!in.read(reinterpret_cast<char*>(bytes), 2)) break;
-    const std::uint32_t entries = get_u16(bytes, little);
-    SliceSize s;
-    bool understood = true;
-    for (std::uint32_t e = 0; e < entries && understood; ++e) {
-      if (!in.read(reinterpret_cast<char*>(bytes), 12)) understood = false;
-      const std::uint32_t tag = get_u16(bytes, little), type = get_u16(bytes + 2, little);
-      if (!understood || (tag != 256 && tag != 257)) continue;
-      if (type == 3) (tag == 256 ? s.width : s.height) = get_u16(bytes + 8, little);       // SHORT
-      else if (type == 4) (tag == 256 ? s.width : s.height) = get_u32(bytes + 8, little);  // LONG
-      else understood = false;
-    }
-    if (!understood || s.width == 0 || s.height == 0 || !in.read(reinterpret_cast<char*>(bytes), 4)) break;
-    sizes.push_back(s);
-    ifd = get_u32(bytes, little);
-  }
-  return sizes;
-}
-
-// Only PNG and TIFF content reaches OpenCV: its other decoders include lossy formats and DICOM
-// (through a GDCM that aborts on corrupt files), none of which belongs in a slice stack.
-void check_signature(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  unsigned char h[8] = {0};
-  in.read(reinterpret_cast<char*>(h), 8);
-  static const unsigned char png_signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  const bool png = in.gcount() == 8 && std::memcmp(h, png_signature, 8) == 0;
-  const bool tiff = in.gcount() >= 4 && ((h[0] == 'I' && h[1] == 'I' && (h[2] == 42 || h[2] == 43) && h[3] == 0) ||
-                                         (h[0] == 'M' && h[1] == 'M' && h[2] == 0 && (h[3] == 42 || h[3] == 43)));
-  if (!png && !tiff) fail(path.string(), "image", "is not a PNG or TIFF file (unreadable, empty or other content)");
-}
-
-// Number of slices a file contributes: its pages for TIFF, one otherwise.
-std::int64_t slice_count(const fs::path& path) {
-  check_signature(path);
-  if (!is_tiff(path)) return 1;
-  size_t n = 0;
-  try {
-    n = cv::imcount(path.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    fail(path.string(), "image", std::string("cannot be decoded: ") + e.what());
-  }
-  if (n == 0) fail(path.string(), "image", "cannot be decoded (unsupported, corrupt or truncated TIFF)");
-  return static_cast<std::int64_t>(n);
-}
-
 cv::Mat decode_slice(const fs::path& path, int page) {
   cv::Mat m;
   try {
@@ -313,40 +223,43 @@ Volume read_slice_stack(const fs::path& pattern, const VolumeReadOptions& option
     fail(where, "size", std::to_string(files.size()) + " slice files exceed the limit of " +
                             std::to_string(limits.max_axis) + " slices");
 
-  // Pass 1, headers only: slice count and the first slice's size, so an oversized stack is
-  // refused before any pixel is decoded or any voxel buffer allocated.
-  std::vector<std::int64_t> pages(files.size());
+  // Pass 1, headers only: every page's size and what decoding it costs, so that an oversized
+  // stack, or a header that lies, is refused before any pixel is decoded or buffer allocated.
+  std::vector<std::vector<SlicePageHeader>> headers(files.size());
   std::int64_t total = 0;
   for (size_t f = 0; f < files.size(); ++f) {
-    pages[f] = slice_count(files[f]);
-    total += pages[f];
+    headers[f] = read_slice_headers(files[f], limits.max_axis - total + 1);
+    total += static_cast<std::int64_t>(headers[f].size());
     if (total > limits.max_axis)
       fail(files[f].string(), "size", "the stack reaches " + std::to_string(total) +
                                           " slices, over the limit of " + std::to_string(limits.max_axis));
   }
-  std::vector<SliceSize> peeked = peek_page_sizes(files[0], pages[0]);
-  cv::Mat first;
-  if (peeked.empty()) {
-    first = decode_slice(files[0], 0);
-    peeked.push_back({first.cols, first.rows});
-  }
+  const auto pages = [&](size_t f) { return static_cast<std::int64_t>(headers[f].size()); };
   ImageGeometry g;
-  g.size = {peeked[0].width, peeked[0].height, total};
+  g.size = {headers[0][0].width, headers[0][0].height, total};
   g.spacing_mm = options.slice_spacing_mm;
   g.origin_mm = options.slice_origin_mm;
   g.direction.setIdentity();
   g.validate(where, limits);
-
-  // Pass 2: decode one slice at a time into the volume.
-  if (first.empty()) first = decode_slice(files[0], 0);
   const auto check_size = [&](size_t f, std::int64_t w, std::int64_t h, int page) {
     const fs::path& path = files[f];
     if (w != g.size[0] || h != g.size[1])
       fail(path.string(), "size",
-           page_label(path, page, pages[f]) + " is " + std::to_string(w) + " x " + std::to_string(h) +
-               " pixels, the first slice (" + page_label(files[0], 0, pages[0]) + ") is " +
+           page_label(path, page, pages(f)) + " is " + std::to_string(w) + " x " + std::to_string(h) +
+               " pixels, the first slice (" + page_label(files[0], 0, pages(0)) + ") is " +
                std::to_string(g.size[0]) + " x " + std::to_string(g.size[1]));
   };
+  for (size_t f = 0; f < files.size(); ++f)
+    for (int p = 0; p < pages(f); ++p) {
+      const SlicePageHeader& h = headers[f][static_cast<size_t>(p)];
+      check_size(f, h.width, h.height, p);
+      if (h.decoder_bytes > limits.max_bytes)
+        fail(files[f].string(), "size",
+             page_label(files[f], p, pages(f)) + " needs " + std::to_string(h.decoder_bytes) +
+                 " bytes to decode, over the limit of " + std::to_string(limits.max_bytes) + " bytes");
+    }
+
+  // Pass 2: decode one slice at a time into the volume.
   const auto normalise = [&](cv::Mat m, const fs::path& path) {
     if (m.type() == CV_8UC3) return grey_from_equal_channels(m, path);
     if (m.channels() != 1)
@@ -354,7 +267,7 @@ Volume read_slice_stack(const fs::path& pattern, const VolumeReadOptions& option
            "colour image (" + describe_type(m.type()) + "); slices must be single-channel grey");
     return m;
   };
-  first = normalise(first, files[0]);
+  const cv::Mat first = normalise(decode_slice(files[0], 0), files[0]);
   check_size(0, first.cols, first.rows, 0);
   const int slice_type = first.type();
   const std::optional<PixelType> type = pixel_type_of(first.depth());
@@ -368,16 +281,13 @@ Volume read_slice_stack(const fs::path& pattern, const VolumeReadOptions& option
   Volume v = make_volume(g, *type);
   std::int64_t k = 0;
   for (size_t f = 0; f < files.size(); ++f) {
-    if (f > 0) peeked = peek_page_sizes(files[f], pages[f]);
-    for (int p = 0; p < pages[f]; ++p, ++k) {
-      // Checked before decoding, so a page claiming a huge size is never allocated.
-      if (static_cast<size_t>(p) < peeked.size()) check_size(f, peeked[p].width, peeked[p].height, p);
+    for (int p = 0; p < pages(f); ++p, ++k) {
       cv::Mat m = k == 0 ? first : normalise(decode_slice(files[f], p), files[f]);
       check_size(f, m.cols, m.rows, p);
       if (m.type() != slice_type)
         fail(files[f].string(), "type",
-             page_label(files[f], p, pages[f]) + " is " + describe_type(m.type()) + ", the first slice (" +
-                 page_label(files[0], 0, pages[0]) + ") is " + describe_type(slice_type));
+             page_label(files[f], p, pages(f)) + " is " + describe_type(m.type()) + ", the first slice (" +
+                 page_label(files[0], 0, pages(0)) + ") is " + describe_type(slice_type));
       store_slice(m, v, k);
     }
   }

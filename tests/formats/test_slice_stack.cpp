@@ -7,11 +7,13 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "formats/error.hpp"
@@ -166,6 +168,49 @@ GreyPng decode_grey_png(const std::string& file) {
     prev = row;
   }
   return png;
+}
+
+
+// An uncompressed 8-bit grey TIFF built from the specification (classic or BigTIFF, little
+// endian, one strip), as a writer independent of OpenCV; `extra` entries (tag, value) are
+// appended to the directory as written, so a test can make its header lie.
+std::string grey_tiff(int width, int height, const std::vector<std::uint8_t>& pixels, bool big,
+                      std::uint32_t rows_per_strip, const std::vector<std::pair<int, std::uint32_t>>& extra = {}) {
+  std::string out;
+  const auto put = [&](std::uint64_t v, int bytes) {
+    for (int b = 0; b < bytes; ++b) out.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
+  };
+  const int offset_bytes = big ? 8 : 4, header = big ? 16 : 8;
+  std::vector<std::pair<int, std::uint32_t>> tags = {
+      {256, std::uint32_t(width)}, {257, std::uint32_t(height)}, {258, 8}, {259, 1}, {262, 1}, {273, 0},
+      {277, 1}, {278, rows_per_strip}, {279, std::uint32_t(pixels.size())}};
+  tags.insert(tags.end(), extra.begin(), extra.end());
+  const std::size_t ifd_bytes = (big ? 8 : 2) + tags.size() * (big ? 20 : 12) + offset_bytes;
+  const std::uint64_t pixel_offset = header + ifd_bytes;
+  out += "II";
+  put(big ? 43 : 42, 2);
+  if (big) {
+    put(8, 2);
+    put(0, 2);
+  }
+  put(header, offset_bytes);  // the directory follows the header
+  put(tags.size(), big ? 8 : 2);
+  for (auto [tag, value] : tags) {
+    if (tag == 273) value = static_cast<std::uint32_t>(pixel_offset);
+    put(tag, 2);
+    put(4, 2);  // LONG
+    put(1, big ? 8 : 4);
+    put(value, offset_bytes);
+  }
+  put(0, offset_bytes);  // no next directory
+  out.append(pixels.begin(), pixels.end());
+  return out;
+}
+
+std::vector<std::uint8_t> ramp(int n) {
+  std::vector<std::uint8_t> v(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) v[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(37 * i + 5);
+  return v;
 }
 
 }  // namespace
@@ -427,14 +472,17 @@ TEST(SliceStack, CorruptTiffNamesTheFile) {
   const fs::path d = scratch_dir();
   write_image(d / "s1.png", slice(CV_8U, 0));
   write_file_atomic(d / "s2.tif", std::string("II*\0garbage", 11));
-  expect_error([&] { read_slice_stack(d); }, {(d / "s2.tif").string(), "image"});
+  expect_error([&] { read_slice_stack(d); }, {(d / "s2.tif").string(), "directory 0", "truncated or corrupt"});
 }
 
 TEST(SliceStack, OversizedStackIsRefusedBeforeDecoding) {
   const fs::path d = scratch_dir();
   write_image(d / "s1.png", slice(CV_8U, 0));
   write_image(d / "s2.png", slice(CV_8U, 1));
-  write_file_atomic(d / "s3.png", "\x89PNG\r\n\x1a\n corrupt after the signature");
+  // A real header (the first 33 bytes: signature and IHDR), then garbage where the pixels go.
+  std::vector<unsigned char> png;
+  ASSERT_TRUE(cv::imencode(".png", slice(CV_8U, 2), png));
+  write_file_atomic(d / "s3.png", std::string(reinterpret_cast<const char*>(png.data()), 33) + " corrupt pixels");
   VolumeReadOptions o;
   o.limits.max_voxels = kWidth * kHeight * 2;  // three slices exceed it
   // The size error, not the corrupt third file, proves the check precedes decoding.
@@ -442,4 +490,57 @@ TEST(SliceStack, OversizedStackIsRefusedBeforeDecoding) {
   o.limits.max_voxels = default_limits().max_voxels;
   o.limits.max_axis = 2;
   expect_error([&] { read_slice_stack(d, o); }, {"size", "limit of 2"});
+}
+
+TEST(SliceStack, HandBuiltTiffReadsBitExactClassicAndBig) {
+  for (const bool big : {false, true}) {
+    const fs::path d = scratch_dir() / (big ? "big" : "classic");
+    fs::create_directories(d);
+    write_file_atomic(d / "s.tif", grey_tiff(kWidth, kHeight, ramp(kWidth * kHeight), big, kHeight));
+    const Volume v = read_slice_stack(d);
+    ASSERT_EQ(v.geometry.size, (std::array<std::int64_t, 3>{kWidth, kHeight, 1})) << big;
+    for (int j = 0; j < kHeight; ++j)
+      for (int i = 0; i < kWidth; ++i)
+        ASSERT_EQ(v.value(i, j, 0), static_cast<std::uint8_t>(37 * (j * kWidth + i) + 5)) << big << " " << i << "," << j;
+  }
+}
+
+// A header that lies about the memory its decoding needs is refused from the header alone: the
+// decoder is never called (it would ask for the bytes the message names).
+TEST(SliceStack, StripLargerThanTheImageIsRefused) {
+  const fs::path d = scratch_dir();
+  // 4096 x 1 pixels in a strip of 2^20 rows: OpenCV would allocate a 16 GiB strip buffer.
+  write_file_atomic(d / "s.tif", grey_tiff(4096, 1, ramp(4096), false, 1u << 20));
+  expect_error([&] { read_slice_stack(d); }, {(d / "s.tif").string(), ": RowsPerStrip:", "4096 x 1048576"});
+}
+
+TEST(SliceStack, ImageLargerThanItsFileCanHoldIsRefused) {
+  const fs::path d = scratch_dir();
+  // Uncompressed, 60000 x 60000 pixels need 3.6 GB: the 43-byte strip cannot hold them.
+  write_file_atomic(d / "s.tif", grey_tiff(60000, 60000, ramp(43), false, 60000));
+  expect_error([&] { read_slice_stack(d); }, {(d / "s.tif").string(), ": size:", "cannot be stored"});
+  // The same lie in a PNG header: deflate expands at most 1032 times.
+  std::vector<unsigned char> png;
+  ASSERT_TRUE(cv::imencode(".png", slice(CV_8U, 0), png));
+  std::string bytes(png.begin(), png.end());
+  for (int at : {16, 20}) bytes.replace(static_cast<std::size_t>(at), 4, std::string("\0\0\xea\x60", 4));
+  fs::remove(d / "s.tif");
+  write_file_atomic(d / "s.png", bytes);
+  expect_error([&] { read_slice_stack(d); }, {(d / "s.png").string(), ": size:", "60000 x 60000", "cannot be stored"});
+}
+
+TEST(SliceStack, InconsistentTiffDirectoriesAreRefused) {
+  const fs::path d = scratch_dir();
+  write_file_atomic(d / "s.tif", grey_tiff(kWidth, kHeight, ramp(kWidth * kHeight), false, kHeight, {{257, 9}}));
+  expect_error([&] { read_slice_stack(d); }, {(d / "s.tif").string(), "tag 257", "appears twice, as 5 and 9"});
+  // The next-directory offset pointing back at the first directory.
+  std::string looped = grey_tiff(kWidth, kHeight, ramp(kWidth * kHeight), false, kHeight);
+  const std::size_t next = 8 + 2 + 9 * 12;
+  looped.replace(next, 4, std::string("\x08\0\0\0", 4));
+  write_file_atomic(d / "s.tif", looped);
+  expect_error([&] { read_slice_stack(d); }, {(d / "s.tif").string(), "directory 1", "loops back"});
+  std::string seven = grey_tiff(kWidth, kHeight, ramp(kWidth * kHeight), false, kHeight);
+  seven.replace(8 + 2 + 6 * 12 + 8, 4, std::string("\x07\0\0\0", 4));  // SamplesPerPixel, the 7th entry
+  write_file_atomic(d / "s.tif", seven);
+  expect_error([&] { read_slice_stack(d); }, {(d / "s.tif").string(), "SamplesPerPixel"});
 }
