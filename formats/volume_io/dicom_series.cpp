@@ -29,6 +29,7 @@
 
 #include "formats/error.hpp"
 #include "formats/image_geometry.hpp"
+#include "formats/volume_io/dicom_layout.hpp"
 #include "formats/volume_io/volume_io.hpp"
 
 namespace endoproto {
@@ -137,126 +138,6 @@ struct SliceHeader {
   double along_normal = 0.0;
 };
 
-// Byte layout of a little-endian DICOM file, walked independently of GDCM for one purpose: GDCM
-// reads a file cut inside native pixel data as complete (declared length kept, tail undefined), so
-// the reader finds the top-level PixelData element itself and compares its declared end with the
-// file size. Gives no verdict on anything it does not understand.
-class ElementWalker {
- public:
-  ElementWalker(const fs::path& path, std::uint64_t size, bool explicit_vr)
-      : in_(path, std::ios::binary), size_(size), explicit_(explicit_vr) {}
-
-  // End offset the top-level PixelData element declares, if the walk reaches it and its length is
-  // defined (native pixels).
-  std::optional<std::uint64_t> pixel_data_end() {
-    if (!in_) return std::nullopt;
-    char magic[4];
-    in_.seekg(128);
-    if (!in_.read(magic, 4) || std::memcmp(magic, "DICM", 4) != 0) return std::nullopt;
-    std::uint64_t pos = 132;
-    Header h;
-    // File meta group: always explicit VR little endian.
-    const bool dataset_explicit = explicit_;
-    explicit_ = true;
-    while (read_header(pos, h) && h.group == 0x0002 && !h.undefined) pos += h.size + h.length;
-    explicit_ = dataset_explicit;
-    while (pos < size_) {
-      if (!read_header(pos, h)) return std::nullopt;
-      if (h.group == 0x7fe0 && h.element == 0x0010) {
-        if (h.undefined) return std::nullopt;
-        return pos + h.size + h.length;
-      }
-      if (h.undefined) {
-        if (!skip_sequence(pos + h.size, 0, pos)) return std::nullopt;
-      } else {
-        pos += h.size + h.length;
-      }
-    }
-    return std::nullopt;
-  }
-
- private:
-  struct Header {
-    std::uint16_t group = 0, element = 0;
-    std::uint64_t size = 0, length = 0;
-    bool undefined = false;
-  };
-
-  bool read_bytes(std::uint64_t pos, unsigned char* out, size_t n) {
-    if (pos + n > size_) return false;
-    in_.clear();
-    in_.seekg(static_cast<std::streamoff>(pos));
-    return static_cast<bool>(in_.read(reinterpret_cast<char*>(out), static_cast<std::streamsize>(n)));
-  }
-
-  static std::uint32_t u16(const unsigned char* p) { return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8; }
-  static std::uint32_t u32(const unsigned char* p) { return u16(p) | u16(p + 2) << 16; }
-
-  bool read_header(std::uint64_t pos, Header& h) {
-    unsigned char b[12];
-    if (!read_bytes(pos, b, 8)) return false;
-    h.group = static_cast<std::uint16_t>(u16(b));
-    h.element = static_cast<std::uint16_t>(u16(b + 2));
-    std::uint32_t length;
-    if (h.group == 0xfffe || !explicit_) {  // items, delimiters and implicit VR: tag, 4-byte length
-      h.size = 8;
-      length = u32(b + 4);
-    } else {
-      static const char* long_vrs[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
-      bool long_form = false;
-      for (const char* vr : long_vrs) long_form |= b[4] == vr[0] && b[5] == vr[1];
-      if (long_form) {
-        if (!read_bytes(pos, b, 12)) return false;
-        h.size = 12;
-        length = u32(b + 8);
-      } else {
-        h.size = 8;
-        length = u16(b + 6);
-      }
-    }
-    h.undefined = length == 0xffffffffu;
-    h.length = h.undefined ? 0 : length;
-    return true;
-  }
-
-  // Skips a sequence of undefined length whose items start at `pos`; `end` receives the offset
-  // after its delimiter. Nesting deeper than any real file is refused rather than recursed into.
-  bool skip_sequence(std::uint64_t pos, int depth, std::uint64_t& end) {
-    if (depth > 32) return false;
-    Header h;
-    while (read_header(pos, h)) {
-      if (h.group != 0xfffe) return false;
-      if (h.element == 0xe0dd) {
-        end = pos + h.size;
-        return true;
-      }
-      if (h.element != 0xe000) return false;
-      if (!h.undefined) {
-        pos += h.size + h.length;
-        continue;
-      }
-      pos += h.size;
-      for (;;) {  // an item of undefined length: elements up to the item delimiter
-        if (!read_header(pos, h)) return false;
-        if (h.group == 0xfffe && h.element == 0xe00d) {
-          pos += h.size;
-          break;
-        }
-        if (h.undefined) {
-          if (!skip_sequence(pos + h.size, depth + 1, pos)) return false;
-        } else {
-          pos += h.size + h.length;
-        }
-      }
-    }
-    return false;
-  }
-
-  std::ifstream in_;
-  std::uint64_t size_;
-  bool explicit_;
-};
-
 bool has_dicm_magic(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   char b[132];
@@ -298,13 +179,6 @@ std::optional<SliceHeader> read_header(const fs::path& path, const ReadLimits& l
     if (gdcm::MediaStorage::IsImage(storage))
       fail(where, rows ? "Columns" : "Rows", "missing from an image (truncated or corrupt DICOM?)");
     return std::nullopt;  // DICOM without pixels, such as a DICOMDIR
-  }
-  const gdcm::TransferSyntax& ts = reader.GetFile().GetHeader().GetDataSetTransferSyntax();
-  if (!ts.IsEncapsulated() && ts.GetSwapCode() == gdcm::SwapCode::LittleEndian &&
-      ts != gdcm::TransferSyntax::DeflatedExplicitVRLittleEndian) {
-    ElementWalker walker(path, bytes, ts.IsExplicit());
-    if (const auto end = walker.pixel_data_end(); end && *end > bytes)
-      fail(where, "PixelData", "ends " + std::to_string(*end - bytes) + " bytes beyond the end of the file (truncated file?)");
   }
   h.rows = *rows;
   h.columns = *columns;
@@ -600,6 +474,15 @@ Volume read_dicom_series(const fs::path& folder, const ReadLimits& limits) {
   }
   if (ec) fail(where, "", "cannot list folder: " + ec.message());
   std::sort(files.begin(), files.end());
+  const std::size_t listed = files.size();
+  // GDCM only sees files whose every element fits in the file: it would allocate what a corrupt
+  // length declares, and it takes a file cut inside its pixels as whole. A file with a faulty
+  // layout is damaged when it says it is DICOM, and foreign otherwise.
+  std::erase_if(files, [](const fs::path& f) {
+    const auto fault = dicom_layout_fault(f);
+    if (fault && has_dicm_magic(f)) fail(f.string(), fault->field, fault->message);
+    return fault.has_value();
+  });
   check_gdcm_survives(files, limits);
 
   std::vector<SliceHeader> slices;
@@ -611,7 +494,7 @@ Volume read_dicom_series(const fs::path& folder, const ReadLimits& limits) {
     }
   }
   if (slices.empty())
-    fail(where, "files", "no DICOM image among the " + std::to_string(files.size()) + " files in the folder");
+    fail(where, "files", "no DICOM image among the " + std::to_string(listed) + " files in the folder");
 
   std::map<std::string, int> series;
   for (const SliceHeader& s : slices) ++series[s.series];

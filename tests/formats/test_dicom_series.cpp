@@ -9,6 +9,8 @@
 #include <gdcmDataElement.h>
 #include <gdcmDataSet.h>
 #include <gdcmFile.h>
+#include <gdcmItem.h>
+#include <gdcmSequenceOfItems.h>
 #include <gdcmTag.h>
 #include <gdcmTransferSyntax.h>
 #include <gdcmVR.h>
@@ -23,6 +25,7 @@
 
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
+#include "formats/volume_io/dicom_layout.hpp"
 #include "formats/volume_io/volume_io.hpp"
 
 namespace fs = std::filesystem;
@@ -75,6 +78,8 @@ struct SliceSpec {
   std::string frames;            // NumberOfFrames, written when not empty
   int instance_number = 1;
   bool truncate_pixels = false;
+  gdcm::TransferSyntax::TSType syntax = gdcm::TransferSyntax::ExplicitVRLittleEndian;
+  bool with_sequence = false;  // a ReferencedImageSequence of two items, of undefined length
   std::function<std::uint16_t(int i, int j)> pixel;
 };
 
@@ -106,8 +111,24 @@ void put_us(gdcm::DataSet& ds, std::uint16_t group, std::uint16_t element, int v
 void write_slice(const fs::path& path, const SliceSpec& s, int index) {
   gdcm::Writer w;
   gdcm::File& file = w.GetFile();
-  file.GetHeader().SetDataSetTransferSyntax(gdcm::TransferSyntax::ExplicitVRLittleEndian);
+  file.GetHeader().SetDataSetTransferSyntax(s.syntax);
   gdcm::DataSet& ds = file.GetDataSet();
+  if (s.with_sequence) {
+    gdcm::SmartPointer<gdcm::SequenceOfItems> items = new gdcm::SequenceOfItems;
+    items->SetLengthToUndefined();
+    for (int n = 0; n < 2; ++n) {
+      gdcm::Item item;
+      item.SetVLToUndefined();
+      put(item.GetNestedDataSet(), 0x0008, 0x1150, gdcm::VR::UI, "1.2.840.10008.5.1.4.1.1.4");
+      put(item.GetNestedDataSet(), 0x0008, 0x1155, gdcm::VR::UI, numbered("1.2.826.0.1.3680043.2.1125.77.9.", n));
+      items->AddItem(item);
+    }
+    gdcm::DataElement sq(gdcm::Tag(0x0008, 0x1140));
+    sq.SetVR(gdcm::VR::SQ);
+    sq.SetValue(*items);
+    sq.SetVLToUndefined();
+    ds.Insert(sq);
+  }
   put(ds, 0x0008, 0x0016, gdcm::VR::UI, "1.2.840.10008.5.1.4.1.1.4");  // MR Image Storage
   put(ds, 0x0008, 0x0018, gdcm::VR::UI, numbered("1.2.826.0.1.3680043.2.1125.77.2.", index));
   put(ds, 0x0008, 0x0060, gdcm::VR::CS, "MR");
@@ -378,4 +399,70 @@ TEST(DicomSeries, TruncatedFileNeverCrashesAndNamesTheFile) {
   }
   write_file_atomic(victim, whole);
   EXPECT_EQ(read_dicom_series(d).value(1, 1, 4), stored(1, 1, 4));
+}
+
+// Every layout the reader walks before GDCM (explicit and implicit VR, sequences and items of
+// undefined length) reads the same voxels.
+TEST(DicomSeries, ImplicitVrAndSequencesReadTheSame) {
+  for (const auto syntax : {gdcm::TransferSyntax::ExplicitVRLittleEndian, gdcm::TransferSyntax::ImplicitVRLittleEndian}) {
+    const fs::path d = scratch_dir() / numbered("syntax-", long(syntax));
+    fs::create_directories(d);
+    auto s = regular_series();
+    for (auto& slice : s) {
+      slice.syntax = syntax;
+      slice.with_sequence = true;
+    }
+    write_series(d, s);
+    // The data set is written as asked: in implicit VR, no VR follows the tag.
+    const std::string bytes = read_file_bytes(d / numbered("IM", kFileOrder[0]), 1 << 20);
+    const bool explicit_vr = bytes.find(std::string("\x20\x00\x32\x00" "DS", 6)) != std::string::npos;
+    EXPECT_EQ(explicit_vr, syntax == gdcm::TransferSyntax::ExplicitVRLittleEndian);
+    const Volume v = read_dicom_series(d);
+    expect_geometry(v);
+    EXPECT_EQ(v.value(3, 2, 5), stored(3, 2, 5)) << syntax;
+  }
+}
+
+// A length past the end of the file is found by the reader's own walk, before GDCM would allocate
+// it: the message names the element and its declared length.
+TEST(DicomSeries, ElementLongerThanTheFileIsRefusedBeforeGdcm) {
+  const fs::path d = scratch_dir();
+  write_series(d, regular_series());
+  const fs::path victim = d / numbered("IM", kFileOrder[2]);
+  std::string bytes = read_file_bytes(victim, 1 << 20);
+  const std::size_t at = bytes.find(std::string("\x20\x00\x32\x00" "DS", 6));  // ImagePositionPatient
+  ASSERT_NE(at, std::string::npos);
+  bytes.replace(at + 6, 2, std::string("\xf0\xff", 2));
+  write_file_atomic(victim, bytes);
+  expect_error([&] { read_dicom_series(d); }, {victim.string(), "element (0020,0032)", "declares 65520 bytes"});
+  // An element inside an item of the sequence.
+  auto s = regular_series();
+  for (auto& slice : s) slice.with_sequence = true;
+  write_series(d, s);
+  bytes = read_file_bytes(victim, 1 << 20);
+  const std::size_t uid = bytes.find(std::string("\x08\x00\x55\x11" "UI", 6));  // ReferencedSOPInstanceUID
+  ASSERT_NE(uid, std::string::npos);
+  bytes.replace(uid + 6, 2, std::string("\xf0\xff", 2));
+  write_file_atomic(victim, bytes);
+  expect_error([&] { read_dicom_series(d); }, {victim.string(), "element (0008,1155)", "declares 65520 bytes"});
+}
+
+// Files from real scanners (Siemens MR with private CSA headers, sequences of undefined length,
+// an icon's encapsulated pixels inside a sequence, JPEG 2000 pixel data), shipped as test data by
+// nibabel and as an example by GDCM (both installed by scripts/install-deps): the reader's
+// layout walk finds nothing wrong in any of them.
+TEST(DicomSeries, LayoutWalkAcceptsRealScannerFiles) {
+  std::vector<fs::path> files;
+  for (const char* dir : {"/usr/lib/python3/dist-packages/nibabel/tests/data",
+                          "/usr/lib/python3/dist-packages/nibabel/nicom/tests/data", "/usr/share/doc/libgdcm3.0/examples"}) {
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+      if (it->path().extension() == ".dcm") files.push_back(it->path());
+  }
+  if (files.empty()) GTEST_SKIP() << "neither nibabel's test data nor GDCM's examples are installed";
+  for (const fs::path& f : files) {
+    const auto fault = dicom_layout_fault(f);
+    EXPECT_FALSE(fault) << f << ": " << fault->field << ": " << fault->message;
+  }
+  EXPECT_GE(files.size(), 5u);
 }

@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <array>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +19,7 @@
 
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
+#include "formats/volume_io/slice_header.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "formats/zlib_codec.hpp"
 
@@ -543,4 +545,35 @@ TEST(SliceStack, InconsistentTiffDirectoriesAreRefused) {
   seven.replace(8 + 2 + 6 * 12 + 8, 4, std::string("\x07\0\0\0", 4));  // SamplesPerPixel, the 7th entry
   write_file_atomic(d / "s.tif", seven);
   expect_error([&] { read_slice_stack(d); }, {(d / "s.tif").string(), "SamplesPerPixel"});
+}
+
+// PNG and TIFF files from other writers (scikit-image's data: Fiji, tifffile, big-endian 16-bit,
+// multipage, palette and bilevel PNGs; installed by scripts/install-deps): the header pass
+// accepts each that OpenCV decodes, and its page count and sizes agree with the decoder's.
+TEST(SliceStack, HeaderPassAgreesWithTheDecoderOnOtherWritersFiles) {
+  const fs::path dir = "/usr/lib/python3/dist-packages/skimage/data";
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string e = it->path().extension().string();
+    if (e == ".png" || e == ".tif") files.push_back(it->path());
+  }
+  if (files.empty()) GTEST_SKIP() << "scikit-image's data is not installed";
+  std::sort(files.begin(), files.end());
+  int tiffs = 0;
+  for (const fs::path& f : files) {
+    SCOPED_TRACE(f.string());
+    std::vector<cv::Mat> decoded;
+    if (!cv::imreadmulti(f.string(), decoded, cv::IMREAD_UNCHANGED)) continue;  // OpenCV cannot read it either
+    std::vector<SlicePageHeader> pages;
+    ASSERT_NO_THROW(pages = read_slice_headers(f, 1 << 16));
+    ASSERT_EQ(pages.size(), decoded.size());
+    for (std::size_t p = 0; p < pages.size(); ++p) {
+      EXPECT_EQ(pages[p].width, decoded[p].cols) << p;
+      EXPECT_EQ(pages[p].height, decoded[p].rows) << p;
+      EXPECT_GE(pages[p].decoder_bytes, std::int64_t(decoded[p].total() * decoded[p].elemSize())) << p;
+    }
+    tiffs += f.extension() == ".tif";
+  }
+  EXPECT_GE(tiffs, 4);
 }
