@@ -133,7 +133,11 @@ inline RunResult run_shell(const std::string& command_line, const RunOptions& o 
 
 // Runs the program `name` of this build (endoproto-optimise, ...) with `args`, shell words.
 inline RunResult run_program(const std::string& name, const std::string& args, const RunOptions& o = {}) {
-  return run_shell("'" + program_path(name).string() + "' " + args, o);
+  std::string line = "'";  // appended: GCC 12 warns falsely on "literal" + std::string&&
+  line += program_path(name).string();
+  line += "' ";
+  line += args;
+  return run_shell(line, o);
 }
 
 // The same, failing the running test (it goes on) when this build lacks the program.

@@ -149,6 +149,14 @@ int main(int argc, char** argv) {
   app.add_option("--population", ga.population, "Population")->capture_default_str();
   app.add_option("--generations", ga.generations, "Generations")->capture_default_str();
   app.add_option("--threads", threads, "Threads for ours and random search")->capture_default_str();
+  // Our algorithm's settings, to study them against the same baselines.
+  app.add_option("--tournament", ga.tournament_size, "Our tournament size")->capture_default_str();
+  app.add_option("--elite", ga.elite_count, "Our elite count")->capture_default_str();
+  app.add_option("--crossover", ga.crossover_rate, "Our crossover rate")->capture_default_str();
+  app.add_option("--bit-flip", ga.mutation.bit_flip, "Our bit-flip rate")->capture_default_str();
+  app.add_option("--integer-change", ga.mutation.integer_change, "Our link-count change rate")->capture_default_str();
+  bool ours_only = false;
+  app.add_flag("--ours-only", ours_only, "Run only ours (no pagmo, no random search)");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -184,6 +192,7 @@ int main(int argc, char** argv) {
       a.wall_s = r.wall_time_s;
       a.cpu_s = r.cpu_time_s;
       ours.push_back(a);
+      if (ours_only) continue;
 
       // pagmo: its initial population plus `generations` generations of `population` children.
       auto t0 = Clock::now();
@@ -221,6 +230,7 @@ int main(int argc, char** argv) {
     }
     std::fprintf(stderr, "\n");
     print_method("ours", ours);
+    if (ours_only) return 0;
     print_method("pagmo", theirs);
     print_method("random", random);
     const double mo = median_f(ours), mp = median_f(theirs);

@@ -223,7 +223,7 @@ TEST(GeneticAlgorithm, ElitismNeverLosesTheBestAndEvaluationsAreCounted) {
     EXPECT_LE(r.history[g].diversity, 1.0);
   }
   // Truth: the initial population, then population - elite new candidates per generation.
-  EXPECT_EQ(r.evaluations, 30 + 40 * (30 - 1));
+  EXPECT_EQ(r.evaluations, 30 + 40 * (30 - s.elite_count));
   EXPECT_EQ(r.history.back().evaluations, r.evaluations);
   // OneMax improves under selection: the final best clearly beats the initial best.
   EXPECT_GT(r.history.back().best, r.history.front().best + 10.0);

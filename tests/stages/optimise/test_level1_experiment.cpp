@@ -42,7 +42,7 @@ void expect_paper_result(const Trajectory& trajectory, std::uint64_t seed) {
   const bool all_shortest = std::all_of(best.link_lengths_mm.begin(), best.link_lengths_mm.end(),
                                         [](double l) { return l == 4.0; });
   EXPECT_FALSE(all_shortest) << trajectory.where;
-  EXPECT_EQ(r.evaluations, 40 + 80 * 39);
+  EXPECT_EQ(r.evaluations, 40 + 80 * (40 - s.elite_count));
 }
 
 }  // namespace

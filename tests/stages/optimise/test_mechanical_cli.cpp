@@ -49,7 +49,13 @@ class ScratchCleanup : public ::testing::Environment {
 };
 const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+// Built by appending: GCC 12 warns falsely on "literal" + std::string&&.
+std::string q(const fs::path& p) {
+  std::string s = "'";
+  s += p.string();
+  s += "'";
+  return s;
+}
 
 // The phantom: an S-curve (lead 8 mm, two quarter circles of 15 mm radius in perpendicular
 // planes, lead 8 mm: 63 mm), its centreline and a tube of 3 mm radius around it. Written once.
@@ -153,7 +159,7 @@ TEST(MechanicalCli, LevelOneStartsLevelTwoWhichStartsLevelThreeWithTheLengthsKep
           "stall_time_s", "max_contact_force_N", "mean_contact_force_N", "contact_impulse_Ns", "max_penetration_mm",
           "max_centreline_deviation_mm", "sma_energy_J"})
       EXPECT_TRUE(report["best"].contains(key)) << level << " " << key;
-    EXPECT_EQ(report["evaluations"], 4 + 1 * 3);
+    EXPECT_EQ(report["evaluations"], 4 + 1 * (4 - 2));  // the two elites (the default) are not evaluated again
     // The written design is the best candidate: its lengths and parameters are the report's.
     const ChainDesign best = read_chain_design(d / (std::string(level) + "-best.json"));
     EXPECT_EQ(best.links.lengths_mm, report["best"]["link_lengths_mm"].get<std::vector<double>>());

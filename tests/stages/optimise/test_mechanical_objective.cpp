@@ -138,6 +138,6 @@ TEST(MechanicalObjective, ShortRunsOnAPhantomNeverEndWorseThanTheReference) {
     std::printf("level %d on the S-curve phantom: reference cost %.4f, best %.4f (%.1f %% lower), %ld evaluations\n",
                 level, ref.cost, best.cost, 100.0 * (1.0 - best.cost / ref.cost), r.evaluations);
     EXPECT_LE(best.cost, ref.cost) << level;
-    EXPECT_EQ(r.evaluations, 4 + 2 * 3);
+    EXPECT_EQ(r.evaluations, 4 + 2 * (4 - ga.elite_count));
   }
 }

@@ -79,7 +79,7 @@ TEST(OptimiseCli, WritesABestDesignWithTheReportedLengthsAndItsRecords) {
   EXPECT_EQ(report["level"], 1);
   EXPECT_EQ(report["population"], 20);
   EXPECT_EQ(report["generations"], 10);
-  EXPECT_EQ(report["evaluations"], 20 + 10 * 19);
+  EXPECT_EQ(report["evaluations"], 20 + 10 * (20 - 2));  // the two elites are not evaluated again
   EXPECT_EQ(report["seed"], 3);
   EXPECT_EQ(report["threads"], 2);
   EXPECT_EQ(report["best"]["target_index"], 210);  // the left iliac end, the branch's last point
@@ -188,7 +188,7 @@ TEST(OptimiseCli, BadInputIsOneLineExitOneAndLeavesNoOutput) {
 TEST(OptimiseCli, UsageErrorsExitTwoWithOneLine) {
   // The shared command-line contract (stages/common/cli_main.hpp): flags that do not parse, or
   // exclude each other, are usage errors.
-  for (const std::string args : {aorta() + " --target-branch 0 --target 1,2,3", aorta() + " --no-such-flag",
+  for (const std::string& args : {aorta() + " --target-branch 0 --target 1,2,3", aorta() + " --no-such-flag",
                                  aorta() + " --population many"}) {
     const RunResult r = run("--level 1 " + args + outputs("usage"));
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.err;
