@@ -18,6 +18,7 @@
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/vtk/polydata.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -25,11 +26,9 @@ using Eigen::Vector3d;
 
 namespace {
 
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("endoproto-test-centreline-io-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d / name;
-}
+const endoproto::testing::ScratchFolder kScratch("centreline-io");
+
+fs::path scratch(const std::string& name) { return kScratch.root() / name; }
 
 const fs::path kAorta = fs::path(ENDOPROTO_SHARED_DATA) / "vmtk-aorta";
 

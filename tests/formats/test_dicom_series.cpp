@@ -27,6 +27,7 @@
 #include "formats/file_io.hpp"
 #include "formats/volume_io/dicom_layout.hpp"
 #include "formats/volume_io/volume_io.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -40,22 +41,10 @@ std::string numbered(const char* prefix, long n) {
   return s;
 }
 
-fs::path scratch_root() { return fs::temp_directory_path() / numbered("endoproto-test-dicom-series-", ::getpid()); }
-
-// Removes this process's scratch folders when the tests end.
-struct ScratchCleanup : ::testing::Environment {
-  void TearDown() override { fs::remove_all(scratch_root()); }
-};
-[[maybe_unused]] auto* const kScratchCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+const endoproto::testing::ScratchFolder kScratch("dicom-series");
 
 // A fresh, empty folder per test.
-fs::path scratch_dir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path d = scratch_root() / (std::string(info->test_suite_name()) + "." + info->name());
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch_dir() { return kScratch.test_dir(); }
 
 constexpr int kRows = 4, kColumns = 6, kSlices = 6;
 constexpr double kSliceSpacing = 1.25;

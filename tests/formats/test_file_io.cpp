@@ -10,15 +10,16 @@
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/zlib_codec.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
 
-static fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("endoproto-test-file-io-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d / name;
-}
+namespace {
+const endoproto::testing::ScratchFolder kScratch("file-io");
+
+fs::path scratch(const std::string& name) { return kScratch.root() / name; }
+}  // namespace
 
 TEST(FileIo, AtomicWriteReplacesAndLeavesNoTemporary) {
   const fs::path p = scratch("a.bin");

@@ -19,6 +19,7 @@
 #include "formats/file_io.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/vtk/polydata.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -33,11 +34,9 @@ bool have_data() {
   return false;
 }
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("endoproto-test-mesh-io-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d / name;
-}
+const endoproto::testing::ScratchFolder kScratch("mesh-io");
+
+fs::path scratch(const std::string& name) { return kScratch.root() / name; }
 
 fs::path write_text(const std::string& name, const std::string& content) {
   const fs::path p = scratch(name);

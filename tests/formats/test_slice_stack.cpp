@@ -22,6 +22,7 @@
 #include "formats/volume_io/slice_header.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "formats/zlib_codec.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -36,24 +37,10 @@ std::string numbered(const char* prefix, long n, const char* suffix) {
   return s;
 }
 
-fs::path scratch_root() {
-  return fs::temp_directory_path() / numbered("endoproto-test-slice-stack-", ::getpid(), "");
-}
-
-// Removes this process's scratch folders when the tests end.
-struct ScratchCleanup : ::testing::Environment {
-  void TearDown() override { fs::remove_all(scratch_root()); }
-};
-[[maybe_unused]] auto* const kScratchCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+const endoproto::testing::ScratchFolder kScratch("slice-stack");
 
 // A fresh, empty folder per test.
-fs::path scratch_dir() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path d = scratch_root() / (std::string(info->test_suite_name()) + "." + info->name());
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch_dir() { return kScratch.test_dir(); }
 
 constexpr int kWidth = 7, kHeight = 5;  // unequal, so a transposed read cannot pass
 

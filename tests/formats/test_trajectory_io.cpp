@@ -6,17 +6,16 @@
 
 #include "formats/error.hpp"
 #include "formats/trajectory_io.hpp"
+#include "tests/support/scratch.hpp"
 
 using namespace endoproto;
 namespace fs = std::filesystem;
 
 namespace {
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "endoproto-test-trajectory";
-  fs::create_directories(dir);
-  return dir / name;
-}
+const endoproto::testing::ScratchFolder kScratch("trajectory-io");
+
+fs::path scratch(const std::string& name) { return kScratch.root() / name; }
 
 ChainTrajectory sample_trajectory() {
   ChainTrajectory t;

@@ -8,17 +8,16 @@
 #include "formats/error.hpp"
 #include "formats/trajectory_vtp.hpp"
 #include "formats/vtk/polydata.hpp"
+#include "tests/support/scratch.hpp"
 
 using namespace endoproto;
 namespace fs = std::filesystem;
 
 namespace {
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "endoproto-test-trajectory-vtp";
-  fs::create_directories(dir);
-  return dir / name;
-}
+const endoproto::testing::ScratchFolder kScratch("trajectory-vtp");
+
+fs::path scratch(const std::string& name) { return kScratch.root() / name; }
 
 ChainTrajectory sample_trajectory(std::vector<Eigen::Vector3d>& points) {
   ChainTrajectory t;

@@ -15,6 +15,7 @@
 #include "formats/file_io.hpp"
 #include "formats/vtk/base64.hpp"
 #include "formats/vtk/polydata.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -30,11 +31,9 @@ bool have_data() {
   return false;
 }
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("endoproto-test-vtp-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d / name;
-}
+const endoproto::testing::ScratchFolder kScratch("vtp");
+
+fs::path scratch(const std::string& name) { return kScratch.root() / name; }
 
 fs::path write_text(const std::string& name, const std::string& content) {
   const fs::path p = scratch(name);

@@ -22,6 +22,7 @@
 #include "stages/optimise/phantom_trajectories.hpp"
 #include "tests/stages/optimise/mechanical_fixtures.hpp"
 #include "tests/support/process.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -32,22 +33,12 @@ using json = nlohmann::json;
 
 namespace {
 
-fs::path work_dir() {
-  const fs::path d = fs::current_path() / ("mechanical-cli-work-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+const endoproto::testing::ScratchFolder kScratch("mechanical-cli");
+
+fs::path work_dir() { return kScratch.root(); }
 
 RunResult run(const std::string& args) { return endoproto::testing::run_built_program("endoproto-optimise", args); }
 
-class ScratchCleanup : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(work_dir(), ec);
-  }
-};
-const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
 // Built by appending: GCC 12 warns falsely on "literal" + std::string&&.
 std::string q(const fs::path& p) {

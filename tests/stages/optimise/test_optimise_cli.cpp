@@ -17,6 +17,7 @@
 #include "stages/optimise/population_file.hpp"
 #include "tests/stages/optimise/optimise_fixtures.hpp"
 #include "tests/support/process.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -26,24 +27,14 @@ using endoproto::testing::RunResult;
 
 namespace {
 
-fs::path work_dir() {
-  const fs::path d = fs::current_path() / ("optimise-cli-work-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+const endoproto::testing::ScratchFolder kScratch("optimise-cli");
+
+fs::path work_dir() { return kScratch.root(); }
 
 void write_text(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
 
 RunResult run(const std::string& args) { return endoproto::testing::run_built_program("endoproto-optimise", args); }
 
-class ScratchCleanup : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(work_dir(), ec);
-  }
-};
-const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
 std::string aorta() { return "--centreline '" + endoproto::testing::shared_data("aorta-centerline.vtp") + "' --frame ras"; }
 

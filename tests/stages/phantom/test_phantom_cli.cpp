@@ -16,6 +16,7 @@
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/phantom/phantom.hpp"
 #include "tests/support/process.hpp"
+#include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -25,23 +26,12 @@ using endoproto::testing::RunResult;
 
 namespace {
 
-fs::path work_dir() {
-  const fs::path d = fs::current_path() / ("phantom-cli-work-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+const endoproto::testing::ScratchFolder kScratch("phantom-cli");
+
+fs::path work_dir() { return kScratch.root(); }
 
 RunResult run(const std::string& args) { return endoproto::testing::run_built_program("endoproto-phantom", args); }
 
-// Removes the scratch folder once every test has run.
-class ScratchCleanup : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(work_dir(), ec);
-  }
-};
-const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
 }  // namespace
 

@@ -16,6 +16,7 @@
 #include "formats/trajectory_io.hpp"
 #include "formats/vtk/polydata.hpp"
 #include "tests/support/process.hpp"
+#include "tests/support/scratch.hpp"
 
 using namespace endoproto;
 using endoproto::testing::RunResult;
@@ -24,11 +25,9 @@ namespace fs = std::filesystem;
 namespace {
 
 
-fs::path work_dir() {
-  const fs::path d = fs::temp_directory_path() / "endoproto-test-simulate-cli";
-  fs::create_directories(d);
-  return d;
-}
+const endoproto::testing::ScratchFolder kScratch("simulate-cli");
+
+fs::path work_dir() { return kScratch.root(); }
 
 RunResult run(const std::string& args) { return endoproto::testing::run_program("endoproto-simulate", args); }
 
