@@ -212,7 +212,18 @@ TEST_P(Faults, KilledWhileWriting) {
       if (points[i].at_s < 0) return temporary;
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >= points[i].at_s;
     };
-    const auto r = run(GetParam().argv(exe_, "big", out), o);
+    auto r = run(GetParam().argv(exe_, "big", out), o);
+    // A write lasts milliseconds: on a loaded machine the poll can miss it and the run ends
+    // undisturbed. The first point then tries again (a few times), so that a kill lands inside a
+    // write; each attempt's outcome is checked the same way below, on the last one's files.
+    for (int attempt = 1; points[i].at_s < 0 && !r.killed_by_us && attempt < 5; ++attempt) {
+      EXPECT_EQ(r.exit_code, 0) << describe(r);
+      fs::remove_all(out);
+      fs::create_directories(out);
+      run_clean("small", out);
+      saw_temporary = false;
+      r = run(GetParam().argv(exe_, "big", out), o);
+    }
     if (r.killed_by_us && saw_temporary) ++killed_mid_write;
     EXPECT_TRUE(r.killed_by_us || r.exit_code == 0) << describe(r);
     const auto after = snapshot(out);
