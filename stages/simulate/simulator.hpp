@@ -45,8 +45,11 @@
 // by explicit Euler. The matrix is solved in O(N) by the articulated-body recursions with the
 // body matrices I + h D_b + h^2 K_b (dynamics.hpp, solve_joint_space), so a step costs about one
 // derivative evaluation plus one ABA, and the penalty contact's stiff modes (n k / m of a light
-// link, c n / m) no longer bound the step: 5e-4 s (implicit_time_step) gives the aorta runs'
-// figures within 0.3 % of RK4 at its stable step of 2e-5 s. The lightly damped oscillations of
+// link, c n / m) no longer bound the step: 5e-4 s (implicit_time_step) gives the figures of the
+// aorta runs that press on the wall (the sample case's, peak forces of newtons) within 0.3 % of
+// RK4 at its stable step of 2e-5 s; a grazing push (scripts/bench-simulate's, peak 59 mN) keeps
+// its depth and deviation but differs by up to 23 % in peak force and 11 % in contact impulse,
+// the scheme's damping of a brief touch. The lightly damped oscillations of
 // the Figure 4 experiment are damped by the scheme; --step-order keeps RK4.
 // Link-versus-link collision (self_collision.hpp) adds its pair forces when the model enables it.
 // Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
