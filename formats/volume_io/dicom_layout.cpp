@@ -245,9 +245,11 @@ class LayoutWalker {
     return read_bytes(pos, b, 4) && u16(b) == 0xfffe && u16(b + 2) == 0xe000;
   }
 
+  // Called before every top-level element: one byte decides for all but zero padding.
   bool all_zero_from(std::uint64_t pos) {
     if (pos >= size_ || size_ - pos > (1u << 20)) return false;
     unsigned char b[4096];
+    if (!read_bytes(pos, b, 1) || b[0] != 0) return false;
     for (std::uint64_t at = pos; at < size_;) {
       const std::uint64_t n = std::min<std::uint64_t>(sizeof b, size_ - at);
       if (!read_bytes(at, b, n)) return false;
