@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 
 #include "formats/error.hpp"
@@ -17,7 +18,10 @@ namespace endoproto {
 
 namespace fs = std::filesystem;
 
-std::string read_file_bytes(const fs::path& path, std::int64_t max_bytes) {
+namespace {
+
+// The size of a regular file no larger than max_bytes.
+std::int64_t checked_file_size(const fs::path& path, std::int64_t max_bytes) {
   const std::string where = path.string();
   std::error_code ec;
   const auto status = fs::status(path, ec);
@@ -28,12 +32,43 @@ std::string read_file_bytes(const fs::path& path, std::int64_t max_bytes) {
   if (static_cast<std::int64_t>(size) > max_bytes)
     fail(where, "", "file of " + std::to_string(size) + " bytes exceeds the limit of " +
                         std::to_string(max_bytes) + " bytes");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(where, "", std::string("cannot open: ") + std::strerror(errno));
-  std::string bytes(size, '\0');
-  in.read(bytes.data(), static_cast<std::streamsize>(size));
-  if (in.gcount() != static_cast<std::streamsize>(size)) fail(where, "", "short read");
-  return bytes;
+  return static_cast<std::int64_t>(size);
+}
+
+}  // namespace
+
+void read_file_range(const fs::path& path, std::int64_t offset, void* dst, std::int64_t count) {
+  const std::string where = path.string();
+  if (count <= 0) return;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail(where, "", std::string("cannot open: ") + std::strerror(errno));
+  char* out = static_cast<char*>(dst);
+  std::int64_t done = 0;
+  while (done < count) {
+    const size_t chunk = static_cast<size_t>(std::min<std::int64_t>(count - done, std::int64_t{1} << 30));
+    const ssize_t n = ::pread(fd, out + done, chunk, static_cast<off_t>(offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : 0;
+      ::close(fd);
+      fail(where, "", err ? std::string("read failed: ") + std::strerror(err)
+                          : "short read: the file ended after " + std::to_string(offset + done) + " bytes");
+    }
+    done += n;
+  }
+  ::close(fd);
+}
+
+FileHead read_file_head(const fs::path& path, std::int64_t head_bytes, std::int64_t max_bytes) {
+  FileHead head;
+  head.file_size = checked_file_size(path, max_bytes);
+  head.bytes.resize(static_cast<size_t>(std::clamp<std::int64_t>(head_bytes, 0, head.file_size)));
+  read_file_range(path, 0, head.bytes.data(), static_cast<std::int64_t>(head.bytes.size()));
+  return head;
+}
+
+std::string read_file_bytes(const fs::path& path, std::int64_t max_bytes) {
+  return read_file_head(path, std::numeric_limits<std::int64_t>::max(), max_bytes).bytes;
 }
 
 static std::atomic<unsigned> temporary_counter{0};
@@ -70,19 +105,34 @@ void write_file_atomic_with(const fs::path& path,
   }
 }
 
-void write_file_atomic(const fs::path& path, std::string_view bytes) {
+void write_file_atomic(const fs::path& path, std::initializer_list<std::string_view> parts) {
   write_file_atomic_with(path, [&](const fs::path& tmp) {
     const std::string where = path.string();
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
     if (!f) fail(where, "", std::string("cannot create: ") + std::strerror(errno));
-    const size_t n = bytes.empty() ? 0 : std::fwrite(bytes.data(), 1, bytes.size(), f);
-    const int err = errno;
-    const bool ok = n == bytes.size() && std::fflush(f) == 0;
-    const int err2 = errno;
-    if (std::fclose(f) != 0 || !ok)
-      fail(where, "", std::string("write failed: ") + std::strerror(ok ? errno : (err2 ? err2 : err)));
+    bool ok = true;
+    int err = 0;
+    for (const std::string_view bytes : parts) {
+      if (bytes.empty()) continue;
+      ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+      if (!ok) {
+        err = errno;
+        break;
+      }
+    }
+    if (ok && std::fflush(f) != 0) {
+      ok = false;
+      err = errno;
+    }
+    if (std::fclose(f) != 0 && ok) {
+      ok = false;
+      err = errno;
+    }
+    if (!ok) fail(where, "", std::string("write failed: ") + std::strerror(err ? err : EIO));
   });
 }
+
+void write_file_atomic(const fs::path& path, std::string_view bytes) { write_file_atomic(path, {bytes}); }
 
 AtomicFileSet::~AtomicFileSet() { discard(); }
 

@@ -27,6 +27,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// Bytes read first for the header; MetaImage headers are a few hundred bytes.
+constexpr std::int64_t kHeadBytes = std::int64_t{1} << 16;
+
 struct MetaHeader {
   std::vector<std::pair<std::string, std::string>> fields;
   size_t data_offset = 0;  // first byte after the ElementDataFile line
@@ -128,8 +131,24 @@ std::string join(const double* x, int n) {
 
 Volume read_metaimage(const fs::path& path, const ReadLimits& limits) {
   const std::string where = path.string();
-  const std::string bytes = read_file_bytes(path, limits.max_bytes);
-  const MetaHeader h = parse_header(bytes, where);
+  // The header from the file's first bytes when it ends there: raw LOCAL voxels are then read
+  // straight into the volume, and the file is never copied whole into memory.
+  FileHead head = read_file_head(path, kHeadBytes, limits.max_bytes);
+  MetaHeader h;
+  bool header_in_head = false;
+  if (!head.whole()) {
+    try {
+      h = parse_header(head.bytes, where);
+      header_in_head = h.data_offset < head.bytes.size();  // its last line ended inside the head
+    } catch (const FormatError&) {
+      // No ElementDataFile line in the head, say: the whole file decides.
+    }
+  }
+  if (!header_in_head) {
+    if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
+    head.file_size = static_cast<std::int64_t>(head.bytes.size());
+    h = parse_header(head.bytes, where);
+  }
 
   if (const auto* type = h.get("ObjectType"); type && !iequals(*type, "Image"))
     fail(where, "ObjectType", quote(*type) + " is not an Image");
@@ -221,8 +240,23 @@ Volume read_metaimage(const fs::path& path, const ReadLimits& limits) {
   std::string detached_bytes;
   std::string_view data;
   std::string in_file;  // appended to truncation errors in a separate data file
+  // Raw voxels stored as the volume holds them are read straight into it, from `start` of `file`.
+  const bool as_is = !compressed && stored_as_is(met->type, msb);
+  const auto read_in_place = [&](const fs::path& file, std::int64_t start, std::int64_t file_size) {
+    const std::int64_t present = file_size - start;
+    std::int64_t skip = header_size;
+    if (header_size == -1) {
+      require_bytes(where, "data", need, present, in_file);
+      skip = present - need;
+    } else if (header_size > present) {
+      fail(where, "HeaderSize", std::to_string(header_size) + " bytes exceed the data" + in_file);
+    }
+    return read_voxels_in_place(g, met->type, file, start + skip, present - skip, where, "data", in_file);
+  };
   if (iequals(data_file, "LOCAL")) {
-    data = std::string_view(bytes).substr(h.data_offset);
+    if (as_is) return read_in_place(path, static_cast<std::int64_t>(h.data_offset), head.file_size);
+    if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
+    data = std::string_view(head.bytes).substr(h.data_offset);
   } else {
     if (data_file.empty()) fail(where, "ElementDataFile", "is empty");
     if (iequals(data_file, "LIST") || data_file.find('%') != std::string::npos ||
@@ -233,13 +267,15 @@ Volume read_metaimage(const fs::path& path, const ReadLimits& limits) {
     std::error_code ec;
     if (!fs::exists(data_path, ec))
       fail(where, "ElementDataFile", "data file " + quote(data_path.string()) + " does not exist");
+    in_file = " in " + data_path.string();
     try {
+      if (as_is) return read_in_place(data_path, 0, read_file_head(data_path, 0, limits.max_bytes).file_size);
       detached_bytes = read_file_bytes(data_path, limits.max_bytes);
     } catch (const FormatError& e) {
+      if (!e.field().empty()) throw;  // about the data, already naming the header and the data file
       fail(where, "ElementDataFile", e.what());
     }
     data = detached_bytes;
-    in_file = " in " + data_path.string();
   }
 
   const std::int64_t present = static_cast<std::int64_t>(data.size());
@@ -269,9 +305,10 @@ void write_metaimage(const fs::path& path, const Volume& v, bool compress) {
   const std::string where = path.string();
   validate_volume(v, where);
   const ImageGeometry& g = v.geometry;
-  const std::string raw = encode_voxels_le(v);
+  std::string swapped;
+  const std::string_view raw = voxel_bytes_le(v, swapped);
   const std::string payload = compress ? deflate_zlib(raw) : std::string();
-  const std::string& data = compress ? payload : raw;
+  const std::string_view data = compress ? std::string_view(payload) : raw;
 
   double matrix[9];
   for (int a = 0; a < 3; ++a)
@@ -302,8 +339,7 @@ void write_metaimage(const fs::path& path, const Volume& v, bool compress) {
     write_file_atomic(path.parent_path() / data_name, data);
     write_file_atomic(path, header);
   } else {
-    header += data;
-    write_file_atomic(path, header);
+    write_file_atomic(path, {header, data});
   }
 }
 

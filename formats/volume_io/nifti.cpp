@@ -389,10 +389,14 @@ void write_nifti(const fs::path& path, const Volume& v) {
   }
   std::memcpy(out.data() + 344, "n+1\0", 4);
   // Bytes 348..351: the extension flag, all zero (no extensions).
-  out += encode_voxels_le(v);
-
-  if (file_extension(path) == ".nii.gz") write_file_atomic(path, deflate_gzip(out));
-  else write_file_atomic(path, out);
+  std::string swapped;
+  const std::string_view voxels = voxel_bytes_le(v, swapped);
+  if (file_extension(path) == ".nii.gz") {
+    out += voxels;
+    write_file_atomic(path, deflate_gzip(out));
+  } else {
+    write_file_atomic(path, {out, voxels});
+  }
 }
 
 }  // namespace endoproto

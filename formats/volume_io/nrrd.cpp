@@ -31,6 +31,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// Bytes read first for the header; NRRD headers are a few hundred bytes.
+constexpr std::int64_t kHeadBytes = std::int64_t{1} << 16;
+
 struct NrrdHeader {
   std::vector<std::pair<std::string, std::string>> fields;
   bool has_attached_data = false;  // a blank line ended the header
@@ -195,8 +198,25 @@ std::vector<std::optional<Eigen::Vector3d>> parse_directions(std::string_view te
 
 Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
   const std::string where = path.string();
-  const std::string bytes = read_file_bytes(path, limits.max_bytes);
-  const NrrdHeader h = parse_header(bytes, where);
+  // The header from the file's first bytes when it ends there: raw attached voxels are then read
+  // straight into the volume, and the file is never copied whole into memory.
+  FileHead head = read_file_head(path, kHeadBytes, limits.max_bytes);
+  NrrdHeader h;
+  bool header_in_head = false;
+  if (!head.whole()) {
+    try {
+      h = parse_header(head.bytes, where);
+      // A blank line inside the head, not one cut at its end ("\r" of a "\r\n" pair), ended it.
+      header_in_head = h.has_attached_data && h.data_offset < head.bytes.size();
+    } catch (const FormatError&) {
+      // A line cut at the head's end, say: the whole file decides.
+    }
+  }
+  if (!header_in_head) {
+    if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
+    head.file_size = static_cast<std::int64_t>(head.bytes.size());
+    h = parse_header(head.bytes, where);
+  }
   const auto require = [&](const char* key) -> const std::string& {
     const auto* v = h.get(key);
     if (!v) fail(where, key, "missing");
@@ -302,6 +322,20 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
   std::string detached_bytes;
   std::string_view data;
   std::string in_file;
+  // Raw voxels stored as the volume holds them are read straight into it, from `start` of `file`.
+  const bool as_is = enc == Enc::Raw && line_skip == 0 && stored_as_is(type->type, big_endian);
+  const auto read_in_place = [&](const fs::path& file, std::int64_t start, std::int64_t file_size,
+                                 const std::string& suffix) {
+    const std::int64_t present = file_size - start;
+    std::int64_t skip = byte_skip;
+    if (byte_skip == -1) {
+      require_bytes(where, "data", need, present, suffix);
+      skip = present - need;
+    } else if (byte_skip > present) {
+      fail(where, "byte skip", std::to_string(byte_skip) + " bytes exceed the data" + suffix);
+    }
+    return read_voxels_in_place(g, type->type, file, start + skip, present - skip, where, "data", suffix);
+  };
   if (data_file) {
     if (data_file->empty()) fail(where, "data file", "is empty");
     if (data_file->find('%') != std::string::npos || iequals(data_file->substr(0, 4), "LIST") ||
@@ -312,17 +346,24 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
     std::error_code ec;
     if (!fs::exists(data_path, ec))
       fail(where, "data file", "data file " + quote(data_path.string()) + " does not exist");
+    in_file = " in " + data_path.string();
     try {
+      if (as_is) {
+        const std::int64_t size = read_file_head(data_path, 0, limits.max_bytes).file_size;
+        return read_in_place(data_path, 0, size, in_file);
+      }
       detached_bytes = read_file_bytes(data_path, limits.max_bytes);
     } catch (const FormatError& e) {
+      if (!e.field().empty()) throw;  // about the data, already naming the header and the data file
       fail(where, "data file", e.what());
     }
     data = detached_bytes;
-    in_file = " in " + data_path.string();
   } else {
     if (!h.has_attached_data)
       fail(where, "data file", "missing (the header has no blank line before attached data and names no data file)");
-    data = std::string_view(bytes).substr(h.data_offset);
+    if (as_is) return read_in_place(path, static_cast<std::int64_t>(h.data_offset), head.file_size, "");
+    if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
+    data = std::string_view(head.bytes).substr(h.data_offset);
   }
 
   for (std::int64_t l = 0; l < line_skip; ++l) {
@@ -360,9 +401,10 @@ void write_nrrd(const fs::path& path, const Volume& v, bool compress) {
   const std::string where = path.string();
   validate_volume(v, where);
   const ImageGeometry& g = v.geometry;
-  const std::string raw = encode_voxels_le(v);
+  std::string swapped;
+  const std::string_view raw = voxel_bytes_le(v, swapped);
   const std::string payload = compress ? deflate_gzip(raw) : std::string();
-  const std::string& data = compress ? payload : raw;
+  const std::string_view data = compress ? std::string_view(payload) : raw;
 
   const auto vec = [](const Eigen::Vector3d& x) {
     std::string s = "(";
@@ -400,8 +442,7 @@ void write_nrrd(const fs::path& path, const Volume& v, bool compress) {
     write_file_atomic(path, header);
   } else {
     header += "\n";
-    header += data;
-    write_file_atomic(path, header);
+    write_file_atomic(path, {header, data});
   }
 }
 

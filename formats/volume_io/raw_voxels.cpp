@@ -12,6 +12,7 @@
 #include <type_traits>
 
 #include "formats/error.hpp"
+#include "formats/file_io.hpp"
 
 namespace endoproto {
 
@@ -162,6 +163,21 @@ Volume decode_voxels(const ImageGeometry& g, std::string_view data, ElementType 
   return v;
 }
 
+bool stored_as_is(ElementType type, bool big_endian) {
+  if (element_type_of(pixel_type_for(type)) != type) return false;  // widened on reading
+  return element_bytes(type) == 1 || big_endian == (std::endian::native == std::endian::big);
+}
+
+Volume read_voxels_in_place(const ImageGeometry& g, ElementType type, const std::filesystem::path& path,
+                            std::int64_t offset, std::int64_t available, std::string_view where,
+                            std::string_view field, std::string_view suffix) {
+  const std::int64_t need = g.voxel_count() * element_bytes(type);
+  require_bytes(where, field, need, available, suffix);
+  Volume v = make_volume(g, pixel_type_for(type));
+  std::visit([&](auto& out) { read_file_range(path, offset, out.data(), need); }, v.voxels);
+  return v;
+}
+
 Volume decode_ascii_voxels(const ImageGeometry& g, std::string_view text, ElementType type,
                            std::string_view where, std::string_view field) {
   // Each value takes a digit and a separator (the last one no separator): a short text is
@@ -240,6 +256,19 @@ std::string encode_voxels_le(const Volume& v) {
         return out;
       },
       v.voxels);
+}
+
+std::string_view voxel_bytes_le(const Volume& v, std::string& swapped) {
+  if constexpr (std::endian::native == std::endian::little) {
+    return std::visit(
+        [](const auto& in) {
+          using T = typename std::decay_t<decltype(in)>::value_type;
+          return std::string_view(reinterpret_cast<const char*>(in.data()), in.size() * sizeof(T));
+        },
+        v.voxels);
+  }
+  swapped = encode_voxels_le(v);
+  return swapped;
 }
 
 std::string inflate_prefix(std::string_view compressed, std::int64_t max_out, std::string_view where,

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -58,6 +59,18 @@ void require_inflatable(std::string_view where, std::string_view field, std::int
 Volume decode_voxels(const ImageGeometry& g, std::string_view data, ElementType type, bool big_endian,
                      std::string_view where, std::string_view field);
 
+// True when voxels of `type` stored in that byte order are, byte for byte, the storage of a
+// Volume of pixel_type_for(type) on this machine: a reader can then read them straight into it.
+bool stored_as_is(ElementType type, bool big_endian);
+
+// The volume whose voxels are the `voxel_count * element_bytes(type)` bytes at `offset` of
+// `path`, read straight into its storage (no copy of the file in memory; stored_as_is must hold).
+// `available` is the number of bytes the file has from `offset` on: fewer than needed is
+// reported as truncated data, as decode_voxels does, before the volume is allocated.
+Volume read_voxels_in_place(const ImageGeometry& g, ElementType type, const std::filesystem::path& path,
+                            std::int64_t offset, std::int64_t available, std::string_view where,
+                            std::string_view field, std::string_view suffix = {});
+
 // Builds a volume from whitespace-separated decimal values (NRRD "encoding: ascii"). Fails when
 // fewer than voxel_count values are present, a token is not a number, or an integer value is
 // outside the range of `type`.
@@ -69,6 +82,10 @@ void apply_linear_scaling(Volume& v, double slope, double intercept);
 
 // The voxels as packed bytes in little-endian order, i fastest.
 std::string encode_voxels_le(const Volume& v);
+
+// The same bytes without a copy where the machine is little-endian: a view of v's own storage.
+// On a big-endian machine they are encoded into `swapped`, which the view then refers to.
+std::string_view voxel_bytes_le(const Volume& v, std::string& swapped);
 
 // Inflates at most `max_out` bytes from the start of a zlib/gzip stream and stops there, so that
 // a header can be read before the size of the whole payload is known. Returns fewer bytes when

@@ -305,3 +305,50 @@ TEST(VolumeDispatch, ChoosesTheEncodingByExtensionAndRefusesOthers) {
   EXPECT_TRUE(is_volume_path(dir / "slices_*.png"));
   EXPECT_TRUE(is_volume_path(dir.path()));
 }
+
+// Raw LOCAL voxels are read straight into the volume once the header is parsed from the file's
+// first 64 KiB; a longer header, or one whose last line is cut at that boundary, falls back to
+// the whole file. Truth: the hand-encoded values, for header lengths on both sides of the
+// boundary and HeaderSize 0, 3 and -1; then a detached .raw file.
+TEST(MetaImage, ReadsRawVoxelsInPlaceWhateverTheHeaderLength) {
+  ScratchDir dir("mha");
+  std::string voxels;
+  for (const std::int16_t x : {std::int16_t{-7}, std::int16_t{300}, std::int16_t{32767}, std::int16_t{-32768}})
+    voxels.append(reinterpret_cast<const char*>(&x), sizeof x);
+  constexpr std::int64_t kHeadRead = 65536;
+  int cases = 0;
+  for (const std::int64_t skip : {std::int64_t{0}, std::int64_t{3}, std::int64_t{-1}}) {
+    const std::string fields = "ObjectType = Image\nNDims = 3\nDimSize = 2 2 1\nElementType = MET_SHORT\n" +
+                               (skip == 0 ? std::string() : "HeaderSize = " + std::to_string(skip) + "\n");
+    const std::string tail = "ElementDataFile = LOCAL\n";
+    const std::string filler = skip > 0 ? std::string(static_cast<size_t>(skip), 'x') : std::string(skip < 0 ? 5 : 0, 'y');
+    for (const std::int64_t header_end : {kHeadRead - 2, kHeadRead - 1, kHeadRead, kHeadRead + 1, std::int64_t{150000},
+                                          std::int64_t{200}}) {
+      // An unknown field pads the header so that its last line ends at byte header_end.
+      const std::int64_t fixed = static_cast<std::int64_t>(fields.size() + tail.size() + std::string("Comment = \n").size());
+      const std::string text =
+          fields + "Comment = " + std::string(static_cast<size_t>(std::max<std::int64_t>(1, header_end - fixed)), 'c') +
+          "\n" + tail;
+      SCOPED_TRACE("header of " + std::to_string(text.size()) + " bytes, HeaderSize " + std::to_string(skip));
+      write_all(dir / "h.mha", text + filler + voxels);
+      const Volume v = read_metaimage(dir / "h.mha");
+      ASSERT_EQ(v.pixel_type(), PixelType::Int16);
+      EXPECT_EQ(v.value(0), -7.0);
+      EXPECT_EQ(v.value(1), 300.0);
+      EXPECT_EQ(v.value(2), 32767.0);
+      EXPECT_EQ(v.value(3), -32768.0);
+      write_all(dir / "t.mha", text + filler + voxels.substr(0, 7));
+      if (skip >= 0)
+        EXPECT_EQ(format_error_of([&] { read_metaimage(dir / "t.mha"); }),
+                  (dir / "t.mha").string() + ": data: truncated: expected 8 bytes, found 7");
+      ++cases;
+    }
+  }
+  EXPECT_EQ(cases, 18);
+  write_all(dir / "d.raw", "abc" + voxels);
+  write_all(dir / "d.mhd", "NDims = 3\nDimSize = 2 2 1\nElementType = MET_SHORT\nHeaderSize = 3\nElementDataFile = d.raw\n");
+  EXPECT_EQ(read_metaimage(dir / "d.mhd").value(3), -32768.0);
+  write_all(dir / "d.raw", "abc" + voxels.substr(0, 5));
+  EXPECT_EQ(format_error_of([&] { read_metaimage(dir / "d.mhd"); }),
+            (dir / "d.mhd").string() + ": data: truncated: expected 8 bytes, found 5 in " + (dir / "d.raw").string());
+}

@@ -204,3 +204,55 @@ TEST(Nrrd, MalformedInputsNameFileAndField) {
                  "data file");
   }
 }
+
+// Raw attached voxels are read straight into the volume once the header is parsed from the
+// file's first 64 KiB; a longer header, or one whose blank line is cut at that boundary, falls
+// back to the whole file. Truth: the hand-encoded values, for header lengths on both sides of
+// the boundary, LF and CRLF line ends, and byte skips 0, 3 and -1.
+TEST(Nrrd, ReadsRawVoxelsInPlaceWhateverTheHeaderLength) {
+  ScratchDir dir("nrrd");
+  const std::string voxels = bytes_of<float>({1.5f, -2.25f, 1e-30f, 7.0f});
+  constexpr std::int64_t kHeadRead = 65536;
+  int cases = 0;
+  for (const bool crlf : {false, true}) {
+    const std::string nl = crlf ? "\r\n" : "\n";
+    const std::string fields = "NRRD0004" + nl + "type: float" + nl + "dimension: 3" + nl + "sizes: 2 2 1" + nl +
+                               "endian: little" + nl + "encoding: raw" + nl;
+    for (const std::int64_t skip : {std::int64_t{0}, std::int64_t{3}, std::int64_t{-1}}) {
+      const std::string skip_line = skip == 0 ? "" : "byte skip: " + std::to_string(skip) + nl;
+      const std::string filler = skip > 0 ? std::string(static_cast<size_t>(skip), 'x') : "";
+      const std::string lead = skip < 0 ? "leading bytes" : "";
+      for (const std::int64_t header_end : {kHeadRead - 3, kHeadRead - 1, kHeadRead, kHeadRead + 1, kHeadRead + 2,
+                                            std::int64_t{200000}, std::int64_t{300}}) {
+        // A comment line pads the header so that its blank line ends at byte header_end.
+        const std::int64_t fixed = static_cast<std::int64_t>(fields.size() + skip_line.size() + 2 + 2 * nl.size());
+        const std::int64_t pad = std::max<std::int64_t>(0, header_end - fixed);
+        const std::string text = fields + skip_line + "# " + std::string(static_cast<size_t>(pad), 'c') + nl + nl;
+        SCOPED_TRACE("header of " + std::to_string(text.size()) + " bytes, skip " + std::to_string(skip) +
+                     (crlf ? ", CRLF" : ""));
+        write_all(dir / "h.nrrd", text + filler + lead + voxels);
+        const Volume v = read_nrrd(dir / "h.nrrd");
+        ASSERT_EQ(v.pixel_type(), PixelType::Float32);
+        EXPECT_EQ(v.value(0), 1.5);
+        EXPECT_EQ(v.value(1), -2.25);
+        EXPECT_EQ(v.value(2), double(1e-30f));
+        EXPECT_EQ(v.value(3), 7.0);
+        // One byte short: truncated, reported before any allocation, on either path.
+        write_all(dir / "t.nrrd", text + filler + lead + voxels.substr(0, voxels.size() - 1));
+        if (skip >= 0)
+          EXPECT_EQ(format_error_of([&] { read_nrrd(dir / "t.nrrd"); }),
+                    (dir / "t.nrrd").string() + ": data: truncated: expected 16 bytes, found 15");
+        ++cases;
+      }
+    }
+  }
+  EXPECT_EQ(cases, 42);
+  // A detached raw data file is read in place too (byte skip, no line skip).
+  write_all(dir / "d.raw", "xy" + voxels);
+  write_all(dir / "d.nhdr", kHead + "type: float\nsizes: 2 2 1\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n"
+                                    "endian: little\nencoding: raw\ndata file: d.raw\nbyte skip: 2\n");
+  EXPECT_EQ(read_nrrd(dir / "d.nhdr").value(1), -2.25);
+  write_all(dir / "d.raw", "xy" + voxels.substr(0, 10));
+  EXPECT_EQ(format_error_of([&] { read_nrrd(dir / "d.nhdr"); }),
+            (dir / "d.nhdr").string() + ": data: truncated: expected 16 bytes, found 10 in " + (dir / "d.raw").string());
+}
