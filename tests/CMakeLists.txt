@@ -48,6 +48,11 @@ foreach(dir ${ENDOPROTO_STAGE_TEST_DIRS})
   endif()
 endforeach()
 
+# The programs' operator new, tested in a program of its own.
+if(TARGET test_large_pages)
+  target_link_libraries(test_large_pages PRIVATE endoproto_large_pages)
+endif()
+
 # The no-allocation checks count heap allocations through one replaced global operator new.
 foreach(t test_simulator test_self_collision)
   if(TARGET ${t})

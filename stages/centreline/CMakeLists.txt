@@ -14,8 +14,8 @@ target_link_libraries(endoproto_centreline
   PUBLIC endoproto_formats
   PRIVATE pcl_common pcl_kdtree Threads::Threads)
 
-add_executable(endoproto-centreline main.cpp large_pages.cpp)
-target_link_libraries(endoproto-centreline PRIVATE endoproto_centreline endoproto_cli nlohmann_json::nlohmann_json)
+add_executable(endoproto-centreline main.cpp)
+target_link_libraries(endoproto-centreline PRIVATE endoproto_large_pages endoproto_centreline endoproto_cli nlohmann_json::nlohmann_json)
 
 add_executable(endoproto-compare-centrelines compare_main.cpp)
-target_link_libraries(endoproto-compare-centrelines PRIVATE endoproto_centreline endoproto_cli nlohmann_json::nlohmann_json)
+target_link_libraries(endoproto-compare-centrelines PRIVATE endoproto_large_pages endoproto_centreline endoproto_cli nlohmann_json::nlohmann_json)

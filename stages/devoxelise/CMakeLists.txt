@@ -21,10 +21,10 @@ target_link_libraries(endoproto_devoxelise
   PRIVATE embree $<LINK_ONLY:CGAL::CGAL>)
 
 add_executable(endoproto-devoxelise main.cpp)
-target_link_libraries(endoproto-devoxelise PRIVATE endoproto_devoxelise endoproto_cli CLI11::CLI11
+target_link_libraries(endoproto-devoxelise PRIVATE endoproto_large_pages endoproto_devoxelise endoproto_cli CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 
 # Warm, kernel-by-kernel timings for scripts/bench-devoxelise.
 add_executable(endoproto-bench-devoxelise bench_devoxelise.cpp)
-target_link_libraries(endoproto-bench-devoxelise PRIVATE endoproto_devoxelise CLI11::CLI11
+target_link_libraries(endoproto-bench-devoxelise PRIVATE endoproto_large_pages endoproto_devoxelise CLI11::CLI11
                       nlohmann_json::nlohmann_json)

@@ -22,10 +22,15 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-template <class F>
-double best_of(int repeat, F&& f) {
+// The fastest of `repeat` runs of f. `release` runs untimed before each run and drops the previous
+// run's result, so that a run can reuse its memory as the peers' filters do (a new VTK filter
+// replaces the old one, whose output is freed, before it runs): otherwise the second run still
+// pays the page faults of a fresh output beside the first one's.
+template <class F, class R>
+double best_of(int repeat, F&& f, R&& release) {
   double best = std::numeric_limits<double>::infinity();
   for (int r = 0; r < repeat; ++r) {
+    release();
     const auto t0 = Clock::now();
     f();
     best = std::min(best, std::chrono::duration<double>(Clock::now() - t0).count());
@@ -68,9 +73,9 @@ int main(int argc, char** argv) {
       so.seed_mm = p;
     }
     Segmentation seg;
-    const double t_segment = best_of(repeat, [&] { seg = segment_lumen(f, g, so); });
+    const double t_segment = best_of(repeat, [&] { seg = segment_lumen(f, g, so); }, [&] { seg = Segmentation{}; });
     SurfaceMesh mesh;
-    const double t_iso = best_of(repeat, [&] { mesh = extract_isosurface(f, g, seg.mask, threads); });
+    const double t_iso = best_of(repeat, [&] { mesh = extract_isosurface(f, g, seg.mask, threads); }, [&] { mesh = SurfaceMesh{}; });
 
     const ImageGeometry G = distance_grid_geometry(g, std::nullopt);
     const double band_mm = 3.0 * G.spacing_mm.maxCoeff();
@@ -90,7 +95,7 @@ int main(int argc, char** argv) {
       t_band = std::min(t_band, std::chrono::duration<double>(Clock::now() - t0).count());
     }
     std::vector<float> distance;
-    const double t_distance = best_of(repeat, [&] { propagate_signed_distance(G, cls, band, distance, threads); });
+    const double t_distance = best_of(repeat, [&] { propagate_signed_distance(G, cls, band, distance, threads); }, [&] { distance = {}; });
 
     nlohmann::json j = {{"segment_s", t_segment},   {"isosurface_s", t_iso},
                         {"band_s", t_band},         {"distance_s", t_distance},

@@ -23,7 +23,7 @@ target_link_libraries(endoproto_optimise
   PRIVATE pcl_common pcl_kdtree Threads::Threads nlohmann_json::nlohmann_json)
 
 add_executable(endoproto-optimise main.cpp)
-target_link_libraries(endoproto-optimise PRIVATE endoproto_optimise endoproto_cli CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(endoproto-optimise PRIVATE endoproto_large_pages endoproto_optimise endoproto_cli CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # The CLI tests run the executables (endoproto-simulate replays a best design): build them first.
 # Deferred to the end of the configuration, when the test targets exist.
@@ -43,5 +43,5 @@ cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL endoproto_optimise_cli
 find_package(Pagmo QUIET)
 if(Pagmo_FOUND)
   add_executable(bench-optimise-pagmo bench/bench_optimise_pagmo.cpp)
-  target_link_libraries(bench-optimise-pagmo PRIVATE endoproto_optimise Pagmo::pagmo CLI11::CLI11)
+  target_link_libraries(bench-optimise-pagmo PRIVATE endoproto_large_pages endoproto_optimise Pagmo::pagmo CLI11::CLI11)
 endif()

@@ -12,4 +12,4 @@ target_include_directories(endoproto_phantom PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_phantom PUBLIC endoproto_formats PRIVATE Threads::Threads)
 
 add_executable(endoproto-phantom main.cpp)
-target_link_libraries(endoproto-phantom PRIVATE endoproto_phantom endoproto_cli CLI11::CLI11)
+target_link_libraries(endoproto-phantom PRIVATE endoproto_large_pages endoproto_phantom endoproto_cli CLI11::CLI11)

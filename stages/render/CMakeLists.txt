@@ -24,11 +24,11 @@ target_link_libraries(endoproto_render_output
   PRIVATE endoproto_formats opencv_core opencv_imgcodecs opencv_imgproc opencv_videoio)
 
 add_executable(endoproto-render main.cpp)
-target_link_libraries(endoproto-render PRIVATE endoproto_render endoproto_render_output endoproto_cli)
+target_link_libraries(endoproto-render PRIVATE endoproto_large_pages endoproto_render endoproto_render_output endoproto_cli)
 
 # For scripts/bench-render.
 add_executable(endoproto-render-bench bench_render.cpp)
-target_link_libraries(endoproto-render-bench PRIVATE endoproto_render endoproto_render_output endoproto_cli
+target_link_libraries(endoproto-render-bench PRIVATE endoproto_large_pages endoproto_render endoproto_render_output endoproto_cli
                       opencv_core opencv_imgcodecs opencv_imgproc)
 
 # Tests of the frame output and of the program: link the output library, build the program first.

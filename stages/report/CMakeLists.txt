@@ -11,7 +11,7 @@ target_link_libraries(endoproto_report
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
 
 add_executable(endoproto-slices main.cpp)
-target_link_libraries(endoproto-slices PRIVATE endoproto_report endoproto_cli nlohmann_json::nlohmann_json)
+target_link_libraries(endoproto-slices PRIVATE endoproto_large_pages endoproto_report endoproto_cli nlohmann_json::nlohmann_json)
 
 # The program's test runs the built executable.
 function(endoproto_report_test_links)

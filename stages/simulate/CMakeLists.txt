@@ -17,7 +17,7 @@ target_link_libraries(endoproto_simulate PUBLIC endoproto_formats Eigen3::Eigen 
 
 # The PNG snapshots (--frames) are the program's, so the library stays free of OpenCV.
 add_executable(endoproto-simulate main.cpp snapshots.cpp)
-target_link_libraries(endoproto-simulate PRIVATE endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json
+target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json
                       opencv_core opencv_imgproc opencv_imgcodecs)
 
 # The CLI test runs the executable: build it first. Deferred to the end of the configuration,
@@ -40,10 +40,10 @@ cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL endoproto_simulate_cli
 
 # For scripts/bench-simulate: our step rate, and the MuJoCo peer when libmujoco-dev is installed.
 add_executable(endoproto-bench-simulate bench/bench_simulate.cpp)
-target_link_libraries(endoproto-bench-simulate PRIVATE endoproto_simulate CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(endoproto-bench-simulate PRIVATE endoproto_large_pages endoproto_simulate CLI11::CLI11 nlohmann_json::nlohmann_json)
 find_package(mujoco QUIET)
 if(mujoco_FOUND)
   add_executable(endoproto-bench-simulate-mujoco bench/bench_simulate_mujoco.cpp)
-  target_link_libraries(endoproto-bench-simulate-mujoco PRIVATE endoproto_simulate mujoco::mujoco CLI11::CLI11
+  target_link_libraries(endoproto-bench-simulate-mujoco PRIVATE endoproto_large_pages endoproto_simulate mujoco::mujoco CLI11::CLI11
                         nlohmann_json::nlohmann_json)
 endif()

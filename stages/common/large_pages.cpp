@@ -1,13 +1,14 @@
-// Global operator new of the endoproto-centreline program (not of its library): blocks of 4 MiB
-// and more are advised for transparent huge pages (madvise MADV_HUGEPAGE, the kernel's "madvise"
-// THP mode). The program's big buffers are the grid as read (the file's bytes, then its float
-// voxels) and the lumen's bit set, each written once from end to end: with 4 KiB pages every
-// page is a fault, which on a virtual machine costs ~10 us (18 MB of the aorta's grid: ~60 ms of
-// a ~120 ms run; 1.1 GB for a 512^3 grid: seconds), with 2 MiB pages a few hundred times fewer.
-// Memory comes from malloc as before and goes back through the default operator delete (free);
-// the advice only marks the block's whole 2 MiB pages eligible, so it is a no-op where THP is
-// off. Nothing else changes: the same bytes, the same results. Left out under AddressSanitizer,
-// whose own operator new checks new/delete pairing.
+// Global operator new of the endoproto programs (linked into each executable, never into a
+// stage library): blocks of 4 MiB and more are advised for transparent huge pages (madvise
+// MADV_HUGEPAGE, the kernel's "madvise" THP mode, Debian's default), as numpy does for its large
+// arrays. The programs' big buffers (volumes, masks, distance grids, the bytes of a file as
+// read) are each written once from end to end: with 4 KiB pages every page is a fault, which on
+// a virtual machine costs ~10 us (a 512^3 float grid: 131,072 faults, seconds), with 2 MiB pages
+// 512 times fewer. Measured on the 512^3 devoxelise benchmark: 18.3 s -> 9.0 s, the EDT
+// 4.1 -> 1.8 s; centreline on the aorta: ~60 ms of a ~120 ms run.
+// Memory comes from malloc as before and goes back through free; the advice only marks the
+// block's whole 2 MiB pages eligible, so it is a no-op where THP is off. The same bytes, the same
+// results. Left out under AddressSanitizer, whose own operator new checks new/delete pairing.
 #if defined(__has_feature)
 #if __has_feature(address_sanitizer)
 #define ENDOPROTO_ASAN 1

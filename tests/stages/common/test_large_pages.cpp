@@ -1,0 +1,67 @@
+// The programs' operator new (stages/common/large_pages.cpp) advises blocks of 4 MiB and more for
+// transparent huge pages. Truth: the kernel's own account of the mapping, the VmFlags line of
+// /proc/self/smaps ("hg" = MADV_HUGEPAGE), for the block's first whole 2 MiB page.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define ENDOPROTO_TEST_ASAN 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define ENDOPROTO_TEST_ASAN 1
+#endif
+
+namespace {
+
+// The VmFlags of the mapping that holds `address`, empty when none does.
+std::string vm_flags_at(const void* address) {
+  const auto a = reinterpret_cast<std::uintptr_t>(address);
+  std::ifstream smaps("/proc/self/smaps");
+  std::string line;
+  bool inside = false;
+  while (std::getline(smaps, line)) {
+    std::uintptr_t lo = 0, hi = 0;
+    char dash = 0;
+    std::istringstream range(line);
+    if (range >> std::hex >> lo >> dash >> hi && dash == '-') {
+      inside = a >= lo && a < hi;
+      continue;
+    }
+    if (inside && line.rfind("VmFlags:", 0) == 0) return line.substr(8) + " ";
+  }
+  return {};
+}
+
+const void* first_huge_page(const void* p) {
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  return reinterpret_cast<const void*>((reinterpret_cast<std::uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1));
+}
+
+}  // namespace
+
+TEST(LargePages, BigBlocksAreAdvisedSmallOnesAreNot) {
+#if defined(ENDOPROTO_TEST_ASAN)
+  GTEST_SKIP() << "AddressSanitizer keeps its own operator new";
+#else
+  std::ifstream probe("/proc/self/smaps");
+  if (!probe) GTEST_SKIP() << "no /proc/self/smaps";
+  const std::vector<float> grid(std::size_t{4} << 20, 1.5f);  // 16 MiB through operator new
+  ASSERT_EQ(grid[12345], 1.5f);
+  EXPECT_NE(vm_flags_at(first_huge_page(grid.data())).find(" hg "), std::string::npos)
+      << vm_flags_at(first_huge_page(grid.data()));
+  const std::unique_ptr<char[]> block(new char[std::size_t{6} << 20]);
+  EXPECT_NE(vm_flags_at(first_huge_page(block.get())).find(" hg "), std::string::npos);
+  const std::unique_ptr<char[]> small(new char[std::size_t{1} << 20]);  // below 4 MiB: left alone
+  const std::string flags = vm_flags_at(small.get());
+  ASSERT_FALSE(flags.empty());
+  EXPECT_EQ(flags.find(" hg "), std::string::npos) << flags;
+#endif
+}
