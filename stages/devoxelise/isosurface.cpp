@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <stdexcept>
 
@@ -183,6 +184,35 @@ constexpr std::uint8_t kSpread[16] = {0x00, 0x01, 0x04, 0x05, 0x10, 0x11, 0x14, 
 
 constexpr double kEdgeClamp = 1e-3;
 
+// Set bits of 0..7, the owned-edge flags (a table: without -mpopcnt the builtin is a call).
+constexpr std::int8_t kBits3[8] = {0, 1, 1, 2, 1, 2, 2, 3};
+
+std::uint64_t load8(const std::uint8_t* p) {
+  std::uint64_t w;
+  std::memcpy(&w, p, sizeof w);
+  return w;
+}
+
+// Most of a row's span lies wholly inside or wholly outside the lumen. Eight points at a time:
+// true when points i..i+7 own no crossing edge (each equals its +x neighbour and, where those
+// rows exist, its +y and +z neighbours). Needs i + 9 <= row length.
+bool no_owned_edges8(const std::uint8_t* m, const std::uint8_t* my, const std::uint8_t* mz, std::int64_t i) {
+  const std::uint64_t x = load8(m + i);
+  std::uint64_t diff = x ^ load8(m + i + 1);
+  if (my) diff |= x ^ load8(my + i);
+  if (mz) diff |= x ^ load8(mz + i);
+  return diff == 0;
+}
+
+// True when cells i..i+7 of the four point rows are all inside or all outside (columns i..i+8
+// equal in every row and across rows). Needs i + 9 <= row length.
+bool trivial_cells8(const std::uint8_t* c00, const std::uint8_t* c10, const std::uint8_t* c01,
+                    const std::uint8_t* c11, std::int64_t i) {
+  const std::uint64_t a = load8(c00 + i), a1 = load8(c00 + i + 1);
+  return ((a ^ a1) | (a ^ load8(c10 + i)) | (a ^ load8(c01 + i)) | (a ^ load8(c11 + i)) | (a1 ^ load8(c10 + i + 1)) |
+          (a1 ^ load8(c01 + i + 1)) | (a1 ^ load8(c11 + i + 1))) == 0;
+}
+
 struct Extractor {
   const std::vector<float>& phi;
   const ImageGeometry& g;
@@ -304,10 +334,11 @@ SurfaceMesh extract_isosurface(const std::vector<float>& phi, const ImageGeometr
   parallel_for(rows, 1024, threads, [&](std::int64_t b, std::int64_t e) {
     for (std::int64_t r = b; r < e; ++r) {
       const std::uint8_t* m = X.row_ptr(r);
-      const std::uint8_t* f = std::find(m, m + P0, std::uint8_t{1});
-      if (f == m + P0) continue;
-      std::int64_t l = f - m, h = P0 - 1;
-      while (h > l && m[h] == 0) --h;
+      // memchr/memrchr scan many bytes per cycle; most rows of a scan miss the lumen entirely.
+      const void* f = std::memchr(m, 1, static_cast<size_t>(P0));
+      if (!f) continue;
+      const std::int64_t l = static_cast<const std::uint8_t*>(f) - m;
+      const std::int64_t h = static_cast<const std::uint8_t*>(::memrchr(m, 1, static_cast<size_t>(P0))) - m;
       X.lo[static_cast<size_t>(r)] = static_cast<std::int32_t>(l);
       X.hi[static_cast<size_t>(r)] = static_cast<std::int32_t>(h);
     }
@@ -327,7 +358,14 @@ SurfaceMesh extract_isosurface(const std::vector<float>& phi, const ImageGeometr
         const std::uint8_t* my = pj + 1 < P1 ? X.row_ptr(X.row(pj + 1, pk)) : nullptr;
         const std::uint8_t* mz = pk + 1 < P2 ? X.row_ptr(X.row(pj, pk + 1)) : nullptr;
         std::int64_t nv = 0;
-        for (std::int64_t i = first; i <= last; ++i) nv += __builtin_popcount(static_cast<unsigned>(X.owned_edges(i, m, my, mz)));
+        for (std::int64_t i = first; i <= last;) {
+          if (i + 8 <= last + 1 && i + 9 <= P0 && no_owned_edges8(m, my, mz, i)) {
+            i += 8;
+            continue;
+          }
+          nv += kBits3[X.owned_edges(i, m, my, mz)];
+          ++i;
+        }
         vbase[static_cast<size_t>(r) + 1] = nv;
         if (pj + 1 >= P1 || pk + 1 >= P2) continue;
         X.cell_range(pj, pk, first, last);
@@ -342,6 +380,11 @@ SurfaceMesh extract_isosurface(const std::vector<float>& phi, const ImageGeometr
         };
         unsigned left = col(first);
         for (std::int64_t i = first; i <= last; ++i) {
+          if (i + 8 <= last + 1 && i + 9 <= P0 && trivial_cells8(c00, c10, c01, c11, i)) {
+            i += 7;
+            left = col(i + 1);
+            continue;
+          }
           const unsigned right = col(i + 1);
           const unsigned config = kSpread[left] | (kSpread[right] << 1);
           left = right;
@@ -394,6 +437,10 @@ SurfaceMesh extract_isosurface(const std::vector<float>& phi, const ImageGeometr
             const std::uint8_t* mz = pk + 1 < P2 ? X.row_ptr(X.row(pj, pk + 1)) : nullptr;
             std::int64_t id = vbase[static_cast<size_t>(r)];
             for (std::int64_t i = first; i <= last; ++i) {
+              if (i + 8 <= last + 1 && i + 9 <= P0 && no_owned_edges8(m, my, mz, i)) {
+                i += 7;
+                continue;
+              }
               const int f = X.owned_edges(i, m, my, mz);
               if (!f) continue;
               for (int axis = 0; axis < 3; ++axis) {
@@ -425,6 +472,11 @@ SurfaceMesh extract_isosurface(const std::vector<float>& phi, const ImageGeometr
             const bool cap_jk = j == 0 || k == 0 || j == P1 - 2 || k == P2 - 2;
             unsigned left = col(first);
             for (std::int64_t i = first; i <= last; ++i) {
+              if (i + 8 <= last + 1 && i + 9 <= P0 && trivial_cells8(c00, c10, c01, c11, i)) {
+                i += 7;
+                left = col(i + 1);
+                continue;
+              }
               const unsigned right = col(i + 1);
               const unsigned config = kSpread[left] | (kSpread[right] << 1);
               left = right;
