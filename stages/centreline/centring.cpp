@@ -133,18 +133,15 @@ WallHit cast_to_wall(const DistanceGrid& grid, const Eigen::Vector3d& p, const E
     }
   }
   double s = (fb - fa) != 0.0 ? (a * fb - b * fa) / (fb - fa) : 0.5 * (a + b);
-  // Newton steps on the C1 interpolant: its zero is closer to a smooth wall than the trilinear one
-  // (whose error grows as h^2 / (8 R) on a tube of radius R). Kept within half a voxel.
-  const double s_lin = s;
-  for (int it = 0; it < 4; ++it) {
+  // One Newton step on the C1 interpolant: its zero is closer to a smooth wall than the trilinear
+  // one (whose error e grows as h^2 / (8 R) on a tube of radius R), and from there one step leaves
+  // an error of order e^2 / R, below 1e-3 voxel (a second step, or a third to confirm, changed
+  // radii by less than that and cost a third of the run). Kept within half a voxel.
+  {
     const DistanceSample d = grid.sample(p + s * dir, GridInterpolation::CatmullRom);
     const double slope = d.gradient.dot(dir);
-    if (!(slope > 1e-3)) break;
-    const double next = s - d.distance_mm / slope;
-    if (!std::isfinite(next) || std::abs(next - s_lin) > 0.5 * h) break;
-    const bool done = std::abs(next - s) < 1e-5 * h;
-    s = next;
-    if (done) break;
+    const double next = slope > 1e-3 ? s - d.distance_mm / slope : s;
+    if (std::isfinite(next) && std::abs(next - s) <= 0.5 * h) s = next;
   }
   hit.found = true;
   hit.distance_mm = s;

@@ -450,7 +450,8 @@ std::vector<BranchStatistics> branch_statistics(const Centreline& c) {
     }
     s.radius_mean_mm = rsum / double(b.points.size());
     s.chord_mm = (b.points.back().position_mm - b.points.front().position_mm).norm();
-    s.tortuosity = s.chord_mm > 0.0 ? s.length_mm / s.chord_mm - 1.0 : 0.0;
+    // A polyline is never shorter than its chord; rounding can make a straight one look so.
+    s.tortuosity = s.chord_mm > 0.0 ? std::max(0.0, s.length_mm / s.chord_mm - 1.0) : 0.0;
     // Turning angle at each inner point over the mean length of its two segments.
     double ksum = 0.0;
     int kn = 0;
