@@ -123,24 +123,27 @@ std::vector<fs::path> list_slice_files(const fs::path& pattern) {
   return files;
 }
 
-cv::Mat decode_slice(const fs::path& path, int page) {
-  cv::Mat m;
+// Pages [page, page + count) of one file: a PNG has one, a TIFF's pages come from one decoder
+// walk (one call per page would walk its directory chain from the start each time).
+std::vector<cv::Mat> decode_slices(const fs::path& path, int page, int count) {
+  std::vector<cv::Mat> pages;
   try {
     if (is_tiff(path)) {
-      std::vector<cv::Mat> pages;
-      if (cv::imreadmulti(path.string(), pages, page, 1, cv::IMREAD_UNCHANGED) && pages.size() == 1)
-        m = pages[0];
-    } else {
-      m = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+      if (!cv::imreadmulti(path.string(), pages, page, count, cv::IMREAD_UNCHANGED)) pages.clear();
+    } else if (page == 0 && count == 1) {
+      pages.push_back(cv::imread(path.string(), cv::IMREAD_UNCHANGED));
     }
   } catch (const cv::Exception& e) {
     fail(path.string(), "image", std::string("cannot be decoded: ") + e.what());
   }
-  if (m.empty() || m.dims != 2)
-    fail(path.string(), "image",
-         (page > 0 ? "page " + std::to_string(page) + " " : std::string()) +
-             "cannot be decoded (unsupported, corrupt or truncated image)");
-  return m;
+  for (int q = 0; q < count; ++q) {
+    const size_t at = static_cast<size_t>(q);
+    if (at >= pages.size() || pages[at].empty() || pages[at].dims != 2)
+      fail(path.string(), "image",
+           (page + q > 0 ? "page " + std::to_string(page + q) + " " : std::string()) +
+               "cannot be decoded (unsupported, corrupt or truncated image)");
+  }
+  return pages;
 }
 
 std::string page_label(const fs::path& path, int page, std::int64_t pages) {
@@ -267,7 +270,7 @@ Volume read_slice_stack(const fs::path& pattern, const VolumeReadOptions& option
            "colour image (" + describe_type(m.type()) + "); slices must be single-channel grey");
     return m;
   };
-  const cv::Mat first = normalise(decode_slice(files[0], 0), files[0]);
+  const cv::Mat first = normalise(decode_slices(files[0], 0, 1)[0], files[0]);
   check_size(0, first.cols, first.rows, 0);
   const int slice_type = first.type();
   const std::optional<PixelType> type = pixel_type_of(first.depth());
@@ -279,16 +282,34 @@ Volume read_slice_stack(const fs::path& pattern, const VolumeReadOptions& option
                             std::to_string(limits.max_bytes) + " bytes");
 
   Volume v = make_volume(g, *type);
+  const auto store = [&](const cv::Mat& m, size_t f, int p, std::int64_t k) {
+    check_size(f, m.cols, m.rows, p);
+    if (m.type() != slice_type)
+      fail(files[f].string(), "type",
+           page_label(files[f], p, pages(f)) + " is " + describe_type(m.type()) + ", the first slice (" +
+               page_label(files[0], 0, pages(0)) + ") is " + describe_type(slice_type));
+    store_slice(m, v, k);
+  };
+  // A multipage file's pages are decoded in batches of up to kBatchBytes of decoder memory.
+  constexpr std::int64_t kBatchBytes = std::int64_t{64} << 20;
   std::int64_t k = 0;
   for (size_t f = 0; f < files.size(); ++f) {
-    for (int p = 0; p < pages(f); ++p, ++k) {
-      cv::Mat m = k == 0 ? first : normalise(decode_slice(files[f], p), files[f]);
-      check_size(f, m.cols, m.rows, p);
-      if (m.type() != slice_type)
-        fail(files[f].string(), "type",
-             page_label(files[f], p, pages(f)) + " is " + describe_type(m.type()) + ", the first slice (" +
-                 page_label(files[0], 0, pages(0)) + ") is " + describe_type(slice_type));
-      store_slice(m, v, k);
+    int p = 0;
+    if (f == 0) {
+      store(first, 0, 0, k++);
+      p = 1;
+    }
+    while (p < pages(f)) {
+      int count = 1;
+      std::int64_t batch = headers[f][static_cast<size_t>(p)].decoder_bytes;
+      while (p + count < pages(f) && batch + headers[f][static_cast<size_t>(p + count)].decoder_bytes <= kBatchBytes)
+        batch += headers[f][static_cast<size_t>(p + count++)].decoder_bytes;
+      std::vector<cv::Mat> mats = decode_slices(files[f], p, count);
+      for (int q = 0; q < count; ++q, ++k) {
+        store(normalise(mats[static_cast<size_t>(q)], files[f]), f, p + q, k);
+        mats[static_cast<size_t>(q)].release();
+      }
+      p += count;
     }
   }
   return v;

@@ -288,6 +288,27 @@ TEST(SliceStack, MultipageTiffPagesAreSlicesInOrder) {
   expect_stack(read_slice_stack(d, o), CV_16U, 4, PixelType::UInt16, o);
 }
 
+// Pages are decoded in batches of up to 64 MiB of decoder memory: 2 MiB pages, 70 of them, take
+// three batches (32, 32, 6). Truth: each page's own value pattern, k by k, across the batches.
+TEST(SliceStack, ManyPagesOfAMultipageTiffKeepTheirOrderAcrossBatches) {
+  const fs::path d = scratch_dir();
+  constexpr int kPages = 70, kSide = 1024;
+  std::vector<cv::Mat> pages;
+  for (int k = 0; k < kPages; ++k) {
+    cv::Mat m(kSide, kSide, CV_16U);
+    for (int j = 0; j < kSide; ++j)
+      for (int i = 0; i < kSide; ++i) m.at<std::uint16_t>(j, i) = static_cast<std::uint16_t>(k * 900 + (i ^ j) % 64);
+    pages.push_back(m);
+  }
+  ASSERT_TRUE(cv::imwritemulti((d / "many.tif").string(), pages));
+  pages.clear();
+  const Volume v = read_slice_stack(d / "many.tif");
+  ASSERT_EQ(v.geometry.size, (std::array<std::int64_t, 3>{kSide, kSide, kPages}));
+  for (const int k : {0, 1, 31, 32, 33, 63, 64, 65, 69})
+    for (const auto& [i, j] : {std::pair{0, 0}, std::pair{17, 900}, std::pair{1023, 5}})
+      EXPECT_EQ(v.value(i, j, k), k * 900 + (i ^ j) % 64) << "page " << k << " at " << i << ", " << j;
+}
+
 TEST(SliceStack, MultipageTiffFollowedByPngContinuesK) {
   const fs::path d = scratch_dir();
   ASSERT_TRUE(cv::imwritemulti((d / "a.tif").string(), std::vector<cv::Mat>{slice(CV_8U, 0), slice(CV_8U, 1)}));
