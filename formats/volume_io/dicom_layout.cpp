@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <cstring>
-#include <fstream>
 #include <limits>
+
+#include "formats/volume_io/file_bytes.hpp"
 
 namespace endoproto {
 
@@ -49,11 +50,16 @@ bool long_form_vr(const char* vr) {
   return false;
 }
 
+bool starts_with_dicm(FileBytes& file) {
+  unsigned char b[4];
+  return file.read(128, b, 4) && std::memcmp(b, "DICM", 4) == 0;
+}
+
 bool is_vr(const ElementHeader& h, const char* vr) { return h.has_vr && h.vr[0] == vr[0] && h.vr[1] == vr[1]; }
 
 class LayoutWalker {
  public:
-  LayoutWalker(const fs::path& path, std::uint64_t size) : in_(path, std::ios::binary), size_(size) {}
+  explicit LayoutWalker(const fs::path& path) : file_(path), size_(file_.size()) {}
 
   std::optional<DicomLayoutFault> run() {
     try {
@@ -66,14 +72,13 @@ class LayoutWalker {
 
  private:
   void walk() {
-    if (!in_) return;  // unreadable: the reader reports it
+    if (!file_.ok()) return;  // unreadable: the reader reports it
     std::uint64_t pos = 0;
-    unsigned char b[4];
-    if (read_bytes(128, b, 4) && std::memcmp(b, "DICM", 4) == 0) pos = 132;
+    if (starts_with_dicm(file_)) pos = 132;
 
     // File meta group: explicit VR little endian whatever the data set's encoding.
     std::string syntax;
-    little_ = true;
+    file_.little = true;
     ElementHeader h;
     while (pos < size_ && peek_group(pos) == 0x0002) {
       h = header(pos, true);
@@ -88,7 +93,7 @@ class LayoutWalker {
       pos += h.size + h.length;
     }
     if (syntax == "1.2.840.10008.1.2.1.99") return;  // deflated: the layout is not in the file's bytes
-    little_ = syntax != "1.2.840.10008.1.2.2";
+    file_.little = syntax != "1.2.840.10008.1.2.2";
     bool explicit_vr = syntax != "1.2.840.10008.1.2";
     // GDCM, like most readers, follows the data set where the meta group is wrong about it (or
     // missing): an "explicit" data set whose first element has no VR is read as implicit, and the
@@ -230,9 +235,7 @@ class LayoutWalker {
 
   bool read_bytes(std::uint64_t pos, unsigned char* out, std::uint64_t n) {
     if (pos > size_ || n > size_ - pos) return false;
-    in_.clear();
-    in_.seekg(static_cast<std::streamoff>(pos));
-    return static_cast<bool>(in_.read(reinterpret_cast<char*>(out), static_cast<std::streamsize>(n)));
+    return file_.read(pos, out, n);
   }
 
   std::uint32_t peek_group(std::uint64_t pos) {
@@ -262,25 +265,20 @@ class LayoutWalker {
 
   static char printable(char c) { return c >= 32 && c < 127 ? c : '?'; }
 
-  std::uint32_t u16(const unsigned char* p) const {
-    return little_ ? std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 : std::uint32_t(p[1]) | std::uint32_t(p[0]) << 8;
-  }
-  std::uint32_t u32(const unsigned char* p) const {
-    return little_ ? u16(p) | u16(p + 2) << 16 : u16(p + 2) | u16(p) << 16;
-  }
+  std::uint32_t u16(const unsigned char* p) const { return static_cast<std::uint32_t>(file_.u16(p)); }
+  std::uint32_t u32(const unsigned char* p) const { return static_cast<std::uint32_t>(file_.u32(p)); }
 
-  std::ifstream in_;
+  FileBytes file_;
   std::uint64_t size_;
-  bool little_ = true;
 };
 
 }  // namespace
 
-std::optional<DicomLayoutFault> dicom_layout_fault(const fs::path& path) {
-  std::error_code ec;
-  const std::uint64_t size = fs::file_size(path, ec);
-  if (ec) return std::nullopt;
-  return LayoutWalker(path, size).run();
+std::optional<DicomLayoutFault> dicom_layout_fault(const fs::path& path) { return LayoutWalker(path).run(); }
+
+bool has_dicm_magic(const fs::path& path) {
+  FileBytes file(path);
+  return starts_with_dicm(file);
 }
 
 }  // namespace endoproto

@@ -24,4 +24,7 @@ struct DicomLayoutFault {
 // the file meta group's TransferSyntaxUID, as GDCM takes it.
 std::optional<DicomLayoutFault> dicom_layout_fault(const std::filesystem::path& path);
 
+// True when the file has the 128-byte preamble followed by "DICM" (Part 10 files).
+bool has_dicm_magic(const std::filesystem::path& path);
+
 }  // namespace endoproto

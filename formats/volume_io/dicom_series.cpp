@@ -138,12 +138,6 @@ struct SliceHeader {
   double along_normal = 0.0;
 };
 
-bool has_dicm_magic(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  char b[132];
-  return in.read(b, 132) && std::memcmp(b + 128, "DICM", 4) == 0;
-}
-
 // Header pass over one file: nullopt when it is not a DICOM image (not DICOM at all, or DICOM
 // without pixels such as a DICOMDIR); FormatError when it is an image that cannot be placed.
 std::optional<SliceHeader> read_header(const fs::path& path, const ReadLimits& limits) {

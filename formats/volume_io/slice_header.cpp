@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
 #include <string>
 
 #include "formats/error.hpp"
+#include "formats/volume_io/file_bytes.hpp"
 
 namespace endoproto {
 
@@ -58,11 +58,9 @@ void check_stored(const std::string& where, const SlicePageHeader& h, double fil
              std::to_string(static_cast<std::int64_t>(file_bytes)) + " bytes (truncated or corrupt)");
 }
 
-SlicePageHeader read_png_header(const std::string& where, std::ifstream& in, double file_bytes) {
+SlicePageHeader read_png_header(const std::string& where, FileBytes& file, double file_bytes) {
   unsigned char c[21];
-  in.seekg(8);
-  in.read(reinterpret_cast<char*>(c), sizeof c);
-  if (in.gcount() != sizeof c || std::memcmp(c + 4, "IHDR", 4) != 0)
+  if (!file.read(8, c, sizeof c) || std::memcmp(c + 4, "IHDR", 4) != 0)
     fail(where, "IHDR", "missing: a PNG file starts with its IHDR chunk (truncated or corrupt)");
   const auto u32 = [&](int o) {
     return std::int64_t(c[o]) << 24 | std::int64_t(c[o + 1]) << 16 | std::int64_t(c[o + 2]) << 8 | c[o + 3];
@@ -91,8 +89,8 @@ SlicePageHeader read_png_header(const std::string& where, std::ifstream& in, dou
 // Reads a TIFF file's directory chain (classic or BigTIFF, either byte order).
 class TiffDirectories {
  public:
-  TiffDirectories(const std::string& where, std::ifstream& in, const unsigned char* head)
-      : where_(where), in_(in), little_(head[0] == 'I') {
+  TiffDirectories(const std::string& where, FileBytes& file, const unsigned char* head) : where_(where), file_(file) {
+    file_.little = head[0] == 'I';
     big_ = u16(head + 2) == 43;
     if (big_) {
       unsigned char b[16];
@@ -154,28 +152,15 @@ class TiffDirectories {
   }
 
   void read_at(std::uint64_t offset, unsigned char* dst, std::size_t n, const std::string& field) {
-    in_.clear();
-    if (offset > static_cast<std::uint64_t>(std::numeric_limits<std::streamoff>::max()))
-      fail(where_, field, "lies past the end of the file (truncated or corrupt)");
-    in_.seekg(static_cast<std::streamoff>(offset));
-    in_.read(reinterpret_cast<char*>(dst), static_cast<std::streamsize>(n));
-    if (static_cast<std::size_t>(in_.gcount()) != n)
-      fail(where_, field, "lies past the end of the file (truncated or corrupt)");
+    if (!file_.read(offset, dst, n)) fail(where_, field, "lies past the end of the file (truncated or corrupt)");
   }
-
-  std::uint64_t u16(const unsigned char* p) const {
-    return little_ ? std::uint64_t(p[0]) | std::uint64_t(p[1]) << 8 : std::uint64_t(p[1]) | std::uint64_t(p[0]) << 8;
-  }
-  std::uint64_t u32(const unsigned char* p) const {
-    return little_ ? u16(p) | u16(p + 2) << 16 : u16(p + 2) | u16(p) << 16;
-  }
-  std::uint64_t u64(const unsigned char* p) const {
-    return little_ ? u32(p) | u32(p + 4) << 32 : u32(p + 4) | u32(p) << 32;
-  }
+  std::uint64_t u16(const unsigned char* p) const { return file_.u16(p); }
+  std::uint64_t u32(const unsigned char* p) const { return file_.u32(p); }
+  std::uint64_t u64(const unsigned char* p) const { return file_.u64(p); }
 
   const std::string& where_;
-  std::ifstream& in_;
-  bool little_, big_ = false;
+  FileBytes& file_;
+  bool big_ = false;
   std::uint64_t next_ = 0, entries_read_ = 0;
   std::set<std::uint64_t> visited_;
 };
@@ -231,21 +216,19 @@ SlicePageHeader tiff_page(const std::string& where, const std::map<int, std::uin
 
 std::vector<SlicePageHeader> read_slice_headers(const fs::path& path, std::int64_t max_pages) {
   const std::string where = path.string();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(where, "", "cannot open for reading");
-  std::error_code ec;
-  const double file_bytes = static_cast<double>(fs::file_size(path, ec));
-  if (ec) fail(where, "", "cannot read its size: " + ec.message());
+  FileBytes file(path);
+  if (!file.ok()) fail(where, "", "cannot open for reading");
+  const double file_bytes = static_cast<double>(file.size());
   unsigned char head[8] = {0};
-  in.read(reinterpret_cast<char*>(head), 8);
+  const std::uint64_t got = std::min<std::uint64_t>(8, file.size());
+  if (!file.read(0, head, got)) fail(where, "", "cannot be read");
   static const unsigned char png_signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (in.gcount() == 8 && std::memcmp(head, png_signature, 8) == 0)
-    return {read_png_header(where, in, file_bytes)};
+  if (got == 8 && std::memcmp(head, png_signature, 8) == 0) return {read_png_header(where, file, file_bytes)};
 
-  const bool tiff = in.gcount() >= 4 && ((head[0] == 'I' && head[1] == 'I' && (head[2] == 42 || head[2] == 43) && head[3] == 0) ||
+  const bool tiff = got >= 4 && ((head[0] == 'I' && head[1] == 'I' && (head[2] == 42 || head[2] == 43) && head[3] == 0) ||
                                         (head[0] == 'M' && head[1] == 'M' && head[2] == 0 && (head[3] == 42 || head[3] == 43)));
   if (!tiff) fail(where, "image", "is not a PNG or TIFF file (unreadable, empty or other content)");
-  TiffDirectories dirs(where, in, head);
+  TiffDirectories dirs(where, file, head);
   if (!dirs.more()) fail(where, "TIFF header", "names no image directory");
   std::vector<std::map<int, std::uint64_t>> tags;
   while (dirs.more() && static_cast<std::int64_t>(tags.size()) < max_pages)
