@@ -6,9 +6,10 @@
 // a virtual machine costs ~10 us (a 512^3 float grid: 131,072 faults, seconds), with 2 MiB pages
 // 512 times fewer. Measured on the 512^3 devoxelise benchmark: 18.3 s -> 9.0 s, the EDT
 // 4.1 -> 1.8 s; centreline on the aorta: ~60 ms of a ~120 ms run.
-// Memory comes from malloc as before and goes back through free; the advice only marks the
-// block's whole 2 MiB pages eligible, so it is a no-op where THP is off. The same bytes, the same
-// results. Left out under AddressSanitizer, whose own operator new checks new/delete pairing.
+// Such a block comes from aligned_alloc on a 2 MiB boundary, rounded up to whole 2 MiB pages (at
+// most 2 MiB more per block), and goes back through free like any other; the advice only marks
+// its pages eligible, so it is a no-op where THP is off. The same bytes, the same results. Left
+// out under AddressSanitizer, whose own operator new checks new/delete pairing.
 #if defined(__has_feature)
 #if __has_feature(address_sanitizer)
 #define ENDOPROTO_ASAN 1
@@ -42,8 +43,13 @@ void advise_huge(void* p, std::size_t n) {
 void* operator new(std::size_t n) {
   if (n == 0) n = 1;
   for (;;) {
-    if (void* p = std::malloc(n)) {
-      if (n >= kAdviseFrom) advise_huge(p, n);
+    // A big block starts on a 2 MiB boundary and spans whole 2 MiB pages: then all of it can be
+    // huge pages (malloc's own placement left a few MiB of 4 KiB pages at its ends, and on a
+    // virtual machine 4 KiB pages cost even once touched: a 9 MB grid zeroed and read in 5 ms
+    // aligned, 12-15 ms not). free() takes aligned blocks as it takes any other.
+    void* p = n >= kAdviseFrom ? std::aligned_alloc(kHugePage, (n + kHugePage - 1) & ~(kHugePage - 1)) : std::malloc(n);
+    if (p) {
+      if (n >= kAdviseFrom) advise_huge(p, (n + kHugePage - 1) & ~(kHugePage - 1));
       return p;
     }
     const std::new_handler handler = std::get_new_handler();

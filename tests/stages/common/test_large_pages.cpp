@@ -1,6 +1,6 @@
-// The programs' operator new (stages/common/large_pages.cpp) advises blocks of 4 MiB and more for
-// transparent huge pages. Truth: the kernel's own account of the mapping, the VmFlags line of
-// /proc/self/smaps ("hg" = MADV_HUGEPAGE), for the block's first whole 2 MiB page.
+// The programs' operator new (stages/common/large_pages.cpp) places blocks of 4 MiB and more on
+// 2 MiB boundaries and advises them for transparent huge pages. Truth: the kernel's own account of
+// the mapping, the VmFlags line of /proc/self/smaps ("hg" = MADV_HUGEPAGE), at the block's ends.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -55,8 +55,10 @@ TEST(LargePages, BigBlocksAreAdvisedSmallOnesAreNot) {
   if (!probe) GTEST_SKIP() << "no /proc/self/smaps";
   const std::vector<float> grid(std::size_t{4} << 20, 1.5f);  // 16 MiB through operator new
   ASSERT_EQ(grid[12345], 1.5f);
-  EXPECT_NE(vm_flags_at(first_huge_page(grid.data())).find(" hg "), std::string::npos)
-      << vm_flags_at(first_huge_page(grid.data()));
+  // The block starts on a 2 MiB boundary, so that all of it, ends included, can be huge pages.
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(grid.data()) % (std::uintptr_t{2} << 20), 0u);
+  EXPECT_NE(vm_flags_at(grid.data()).find(" hg "), std::string::npos) << vm_flags_at(grid.data());
+  EXPECT_NE(vm_flags_at(&grid.back()).find(" hg "), std::string::npos) << vm_flags_at(&grid.back());
   const std::unique_ptr<char[]> block(new char[std::size_t{6} << 20]);
   EXPECT_NE(vm_flags_at(first_huge_page(block.get())).find(" hg "), std::string::npos);
   const std::unique_ptr<char[]> small(new char[std::size_t{1} << 20]);  // below 4 MiB: left alone
