@@ -92,11 +92,15 @@ void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
 
 double solve_joint_space(const ChainModel& model, ChainData& data, const std::vector<Mat6>& B,
                          const double* armature, const Eigen::VectorXd& r, bool prescribed_insertion,
-                         double x0, Eigen::VectorXd& x) {
+                         double x0, Eigen::VectorXd& x, const std::vector<Vec6>* body_force,
+                         double force_scale) {
   const int nb = model.dofs();
+  // Body forces enter as the articulated bias forces they are: the backward pass carries them
+  // down the chain as RNEA's backward pass would, folded into the same recursion.
   for (int b = 0; b < nb; ++b) {
     data.IA[b] = B[b];
-    data.pA[b].setZero();
+    if (body_force) data.pA[b].noalias() = force_scale * (*body_force)[b];
+    else data.pA[b].setZero();
   }
   for (int b = nb - 1; b >= 0; --b) {
     const int k = joint_axis_index(model, b);
@@ -126,18 +130,31 @@ double solve_joint_space(const ChainModel& model, ChainData& data, const std::ve
   return reaction;
 }
 
+// RNEA's forward pass: body accelerations (joint accelerations qdd, none when null) and the
+// forces data.f each body needs, net of f_ext. Returns the kinetic energy, from the same I v.
+static double body_forces(const ChainModel& model, ChainData& data, const Eigen::VectorXd* qdd) {
+  const int nb = model.dofs();
+  const Vec6 a_base = base_acceleration(model);
+  double energy = 0.0;
+  for (int b = 0; b < nb; ++b) {
+    const Vec6 a_parent = b == 0 ? a_base : data.a[b - 1];
+    data.a[b] = data.X_parent[b].apply_motion(a_parent) + data.c[b];
+    if (qdd) data.a[b][joint_axis_index(model, b)] += (*qdd)[b];
+    const Mat6& I = model.spatial_inertia[b];
+    const Vec6 Iv = I * data.v[b];
+    energy += 0.5 * data.v[b].dot(Iv);
+    data.f[b] = I * data.a[b] + cross_force(data.v[b], Iv) - data.f_ext[b];
+  }
+  return energy;
+}
+
+double bias_forces(const ChainModel& model, ChainData& data) { return body_forces(model, data, nullptr); }
+
 void rnea(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
           const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, bool kinematics_done) {
   if (!kinematics_done) forward_kinematics(model, data, q, qd);
   const int nb = model.dofs();
-  const Vec6 a_base = base_acceleration(model);
-  for (int b = 0; b < nb; ++b) {
-    const int k = joint_axis_index(model, b);
-    const Vec6 a_parent = b == 0 ? a_base : data.a[b - 1];
-    data.a[b] = data.X_parent[b].apply_motion(a_parent) + data.c[b] + unit_axis(k, qdd[b]);
-    const Mat6& I = model.spatial_inertia[b];
-    data.f[b] = I * data.a[b] + cross_force(data.v[b], I * data.v[b]) - data.f_ext[b];
-  }
+  body_forces(model, data, &qdd);
   for (int b = nb - 1; b >= 0; --b) {
     data.tau[b] = data.f[b][joint_axis_index(model, b)];
     if (b > 0) data.f[b - 1] += data.X_parent[b].inverse_force(data.f[b]);

@@ -37,11 +37,21 @@ void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
 // mass matrix) with J_b body b's Jacobian, in O(N) by the articulated-body recursions at zero
 // velocity and gravity (Featherstone 7.3 with B in place of the inertia). With
 // `prescribed_insertion`, x[0] = x0 is imposed and the return value is the generalised force
-// that row 0 then needs, (H x)_0 - r_0; otherwise 0. Needs X_parent (forward_kinematics); uses
-// data.IA, pA, U, D, u and a as workspace; writes x (size N + 1). Allocates nothing.
+// that row 0 then needs, (H x)_0 - r_0; otherwise 0. With `body_force` (N + 1 spatial forces,
+// body frame, such as bias_forces' data.f), the right-hand side is r - force_scale * sum_b J_b^T
+// f_b: the forces' generalised effect comes out of the same backward pass (no RNEA backward
+// pass; `body_force` may be data.f). Needs X_parent (forward_kinematics); uses data.IA, pA, U,
+// D, u and a as workspace; writes x (size N + 1). Allocates nothing.
 double solve_joint_space(const ChainModel& model, ChainData& data, const std::vector<Mat6>& body_matrix,
                          const double* armature, const Eigen::VectorXd& r, bool prescribed_insertion,
-                         double x0, Eigen::VectorXd& x);
+                         double x0, Eigen::VectorXd& x, const std::vector<Vec6>* body_force = nullptr,
+                         double force_scale = 1.0);
+
+// RNEA's forward pass at qdd = 0 (needs forward_kinematics): data.f holds the force each body
+// needs for its velocity-product and gravity accelerations, net of f_ext; their generalised sum
+// is the bias C(q, qd) qd + g(q) - J^T f_ext that rnea(q, qd, 0) returns. Returns the kinetic
+// energy (J), from the same products.
+double bias_forces(const ChainModel& model, ChainData& data);
 
 // Inverse dynamics: data.tau from q, qd, qdd. Calls forward_kinematics itself unless
 // `kinematics_done` says data already holds it for this q and qd.

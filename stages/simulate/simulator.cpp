@@ -61,7 +61,6 @@ Simulation::Simulation(const SimulationModel& model, const SimulationOptions& op
   for (int j = 1; j <= n_; ++j) armature_[j] = options_.dt_s * model_.joints[j].damping_Nms_rad;
   joint_k_.setZero(nb_);
   joint_c_.setZero(nb_);
-  zero_.setZero(nb_);
   rhs_.setZero(nb_);
   dv_.setZero(nb_);
   body_matrix_ = model_.chain.spatial_inertia;
@@ -211,17 +210,17 @@ void Simulation::implicit_step() {
                               &contact_cache_);
   if (self_collision_) self_collision_->accumulate(model_.chain, data_, self_contact_);
   data_.linearise_ext = false;
-  kinetic_energy_ = kinetic_energy(model_.chain, data_);
 
   // Linearly implicit Euler on the velocities: with f(q, qd) the generalised forces, K = -df/dq
   // and D = -df/dqd (their spring and damper parts),
   //   (M + h D + h^2 K) dv = h (f - h K qd),   qd += dv,   q += h qd.
   // The h K qd term enters as body forces -h K_ext v_b (J_b qd = v_b) and the joint springs'
-  // h k qd; the bias (Coriolis, gravity, contact) comes from RNEA at qdd = 0.
+  // h k qd; the bias (Coriolis, gravity, contact): RNEA's body forces at qdd = 0, whose
+  // generalised sum the solve's own backward pass forms.
   for (int b = 0; b < nb_; ++b)
     if (data_.ext_linearised[b]) data_.f_ext[b].noalias() -= h * (data_.K_ext[b] * data_.v[b]);
-  rnea(model_.chain, data_, q_, qd_, zero_, /*kinematics_done=*/true);
-  for (int j = 0; j < nb_; ++j) rhs_[j] = h * (tau_[j] - h * joint_k_[j] * qd_[j] - data_.tau[j]);
+  kinetic_energy_ = bias_forces(model_.chain, data_);
+  for (int j = 0; j < nb_; ++j) rhs_[j] = h * (tau_[j] - h * joint_k_[j] * qd_[j]);
   for (int b = 0; b < nb_; ++b) {
     // Only the bodies with contact terms now or at the last step need their matrix rewritten.
     if (data_.ext_linearised[b]) {
@@ -240,7 +239,7 @@ void Simulation::implicit_step() {
     v_next = speed_command(time_ + h, &accel);
   }
   const double reaction = solve_joint_space(model_.chain, data_, body_matrix_, armature_.data(), rhs_,
-                                            prescribed, v_next - qd_[0], dv_);
+                                            prescribed, v_next - qd_[0], dv_, &data_.f, h);
   drive_force_ = prescribed ? reaction / h : tau_[0];
   y_.segment(nb_, nb_) += dv_;
   y_.head(nb_) += h * y_.segment(nb_, nb_);

@@ -166,7 +166,7 @@ class Simulation {
   Eigen::VectorXd y_;
   Eigen::VectorXd q_, qd_, tau_;  // stage scratch
   std::vector<double> armature_;   // N + 1: h * joint damping (SemiImplicit), h c + h^2 k (Implicit)
-  Eigen::VectorXd joint_k_, joint_c_, zero_, rhs_, dv_;  // N + 1, Implicit
+  Eigen::VectorXd joint_k_, joint_c_, rhs_, dv_;  // N + 1, Implicit
   std::vector<Mat6> body_matrix_;                       // N + 1, Implicit: I + h D + h^2 K
   std::vector<char> body_matrix_modified_;              // N + 1: body_matrix_ differs from I
   std::vector<SmaPhaseState> phase1_, phase2_;  // N + 1

@@ -338,9 +338,10 @@ TEST(MetaImage, ReadsRawVoxelsInPlaceWhateverTheHeaderLength) {
       EXPECT_EQ(v.value(2), 32767.0);
       EXPECT_EQ(v.value(3), -32768.0);
       write_all(dir / "t.mha", text + filler + voxels.substr(0, 7));
-      if (skip >= 0)
+      if (skip >= 0) {
         EXPECT_EQ(format_error_of([&] { read_metaimage(dir / "t.mha"); }),
                   (dir / "t.mha").string() + ": data: truncated: expected 8 bytes, found 7");
+      }
       ++cases;
     }
   }

@@ -239,9 +239,10 @@ TEST(Nrrd, ReadsRawVoxelsInPlaceWhateverTheHeaderLength) {
         EXPECT_EQ(v.value(3), 7.0);
         // One byte short: truncated, reported before any allocation, on either path.
         write_all(dir / "t.nrrd", text + filler + lead + voxels.substr(0, voxels.size() - 1));
-        if (skip >= 0)
+        if (skip >= 0) {
           EXPECT_EQ(format_error_of([&] { read_nrrd(dir / "t.nrrd"); }),
                     (dir / "t.nrrd").string() + ": data: truncated: expected 16 bytes, found 15");
+        }
         ++cases;
       }
     }

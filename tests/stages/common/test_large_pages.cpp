@@ -22,7 +22,7 @@
 namespace {
 
 // The VmFlags of the mapping that holds `address`, empty when none does.
-std::string vm_flags_at(const void* address) {
+[[maybe_unused]] std::string vm_flags_at(const void* address) {
   const auto a = reinterpret_cast<std::uintptr_t>(address);
   std::ifstream smaps("/proc/self/smaps");
   std::string line;
@@ -40,7 +40,7 @@ std::string vm_flags_at(const void* address) {
   return {};
 }
 
-const void* first_huge_page(const void* p) {
+[[maybe_unused]] const void* first_huge_page(const void* p) {
   constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
   return reinterpret_cast<const void*>((reinterpret_cast<std::uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1));
 }

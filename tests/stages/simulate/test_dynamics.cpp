@@ -230,6 +230,48 @@ TEST(Dynamics, JointSpaceSolveAgreesWithTheDenseRoute) {
   EXPECT_LE((H - d.M).norm(), 1e-14 * d.M.norm());
 }
 
+TEST(Dynamics, BodyForcesFoldedIntoTheSolveEqualRneaBias) {
+  // The implicit step's right-hand side: h (tau - bias) with the bias of RNEA at qdd = 0, once
+  // formed by rnea's own backward pass, now by the solve's (bias_forces' data.f, scaled by h).
+  // Truth: the dense route, H x = r - h rnea(q, qd, 0), with H from CRBA's recursion on the same
+  // body matrices; external forces and gravity included. Tolerance 1e-10 relative (two O(N)
+  // recursions against an O(N^3) factorisation). bias_forces' energy equals kinetic_energy.
+  std::mt19937 rng(12);
+  ChainModel model = test_chain(12);
+  model.gravity_world = Vec3(0.0, -9.81, 0.0);
+  ChainData d(model);
+  const int nb = model.dofs();
+  const Eigen::VectorXd q = random_vector(rng, nb, 1.0), qd = random_vector(rng, nb, 2.0);
+  for (int b = 0; b < nb; ++b) d.f_ext[b] = random_vector(rng, 6, 1e-3);
+  rnea(model, d, q, qd, Eigen::VectorXd::Zero(nb));
+  const Eigen::VectorXd bias = d.tau;
+  std::vector<Mat6> B(static_cast<size_t>(nb));
+  for (int b = 0; b < nb; ++b) {
+    Eigen::Matrix<double, 6, 2> G;
+    for (int k = 0; k < 12; ++k) G(k % 6, k / 6) = random_vector(rng, 1, 1.0)[0];
+    B[b] = model.spatial_inertia[b] + 1e-4 * G * G.transpose();
+  }
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nb, nb);
+  joint_space_matrix(model, d, B, H);
+  const double h = 5e-4;
+  const Eigen::VectorXd r = random_vector(rng, nb, 1e-3);
+  const Eigen::VectorXd dense = H.ldlt().solve(r - h * bias);
+
+  forward_kinematics(model, d, q, qd);
+  const double energy = bias_forces(model, d);
+  EXPECT_NEAR(energy, kinetic_energy(model, d), 1e-14 * std::abs(energy));
+  Eigen::VectorXd x(nb);
+  EXPECT_EQ(solve_joint_space(model, d, B, nullptr, r, false, 0.0, x, &d.f, h), 0.0);
+  EXPECT_LE((x - dense).norm(), 1e-10 * dense.norm());
+  // Joint 0 imposed: the reaction closes row 0 of the same system.
+  bias_forces(model, d);
+  const double x0 = 0.5 * dense[0];
+  const double reaction = solve_joint_space(model, d, B, nullptr, r, true, x0, x, &d.f, h);
+  const Eigen::VectorXd residual = H * x - (r - h * bias);
+  EXPECT_LE(residual.tail(nb - 1).norm(), 1e-10 * r.norm());
+  EXPECT_NEAR(reaction, residual[0], 1e-10 * (std::abs(residual[0]) + r.norm()));
+}
+
 TEST(Spatial, InertiaToParentIsTheCongruenceByTheMotionTransform) {
   // The block formula against X^T I X with the 6x6 motion-transform matrix, for a random
   // transform and a random symmetric matrix (an inertia plus stiffness-like terms). 1e-12
