@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <limits>
+#include <memory>
+#include <stdexcept>
 
 #include "formats/error.hpp"
 
@@ -77,12 +79,21 @@ std::string inflate_bytes(std::string_view compressed, std::int64_t expected_siz
   return out;
 }
 
-static std::string deflate_with(std::string_view raw, int level, int window_bits) {
+struct ZlibDeflater::Stream {
   z_stream zs{};
-  if (deflateInit2(&zs, level, Z_DEFLATED, window_bits, 8, Z_DEFAULT_STRATEGY) != Z_OK)
+};
+
+ZlibDeflater::ZlibDeflater(int level, bool rle, bool gzip) : stream_(std::make_unique<Stream>()) {
+  if (deflateInit2(&stream_->zs, level, Z_DEFLATED, gzip ? 16 + MAX_WBITS : MAX_WBITS, 8,
+                   rle ? Z_RLE : Z_DEFAULT_STRATEGY) != Z_OK)
     throw std::runtime_error("zlib: deflateInit2 failed");
-  std::string out;
-  out.reserve(raw.size() / 2 + 64);
+}
+
+ZlibDeflater::~ZlibDeflater() { deflateEnd(&stream_->zs); }
+
+void ZlibDeflater::add(std::string_view raw, bool last) {
+  if (finished_) throw std::logic_error("zlib: data added after the last block");
+  z_stream& zs = stream_->zs;
   constexpr size_t kChunk = size_t{1} << 20;
   char buffer[1 << 16];
   size_t offset = 0;
@@ -92,20 +103,34 @@ static std::string deflate_with(std::string_view raw, int level, int window_bits
     zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data() + offset));
     zs.avail_in = static_cast<uInt>(n);
     offset += n;
-    const int flush = offset == raw.size() ? Z_FINISH : Z_NO_FLUSH;
+    const int flush = last && offset == raw.size() ? Z_FINISH : Z_NO_FLUSH;
     do {
       zs.next_out = reinterpret_cast<Bytef*>(buffer);
       zs.avail_out = sizeof buffer;
       rc = deflate(&zs, flush);
-      out.append(buffer, sizeof buffer - zs.avail_out);
+      if (rc == Z_STREAM_ERROR) throw std::runtime_error("zlib: deflate failed");
+      out_.append(buffer, sizeof buffer - zs.avail_out);
     } while (zs.avail_out == 0);
   } while (offset < raw.size());
-  deflateEnd(&zs);
-  if (rc != Z_STREAM_END) throw std::runtime_error("zlib: deflate failed");
-  return out;
+  if (last) {
+    if (rc != Z_STREAM_END) throw std::runtime_error("zlib: deflate failed");
+    finished_ = true;
+  }
 }
 
-std::string deflate_zlib(std::string_view raw, int level) { return deflate_with(raw, level, MAX_WBITS); }
-std::string deflate_gzip(std::string_view raw, int level) { return deflate_with(raw, level, 16 + MAX_WBITS); }
+std::string ZlibDeflater::take() {
+  if (!finished_) throw std::logic_error("zlib: stream taken before its last block");
+  return std::move(out_);
+}
+
+static std::string deflate_with(std::string_view raw, int level, bool gzip) {
+  ZlibDeflater d(level, false, gzip);
+  d.reserve(raw.size() / 2 + 64);
+  d.add(raw, true);
+  return d.take();
+}
+
+std::string deflate_zlib(std::string_view raw, int level) { return deflate_with(raw, level, false); }
+std::string deflate_gzip(std::string_view raw, int level) { return deflate_with(raw, level, true); }
 
 }  // namespace endoproto

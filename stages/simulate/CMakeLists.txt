@@ -15,10 +15,12 @@ add_library(endoproto_simulate STATIC
 target_include_directories(endoproto_simulate PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_simulate PUBLIC endoproto_formats Eigen3::Eigen PRIVATE fcl)
 
-# The PNG snapshots (--frames) are the program's, so the library stays free of OpenCV.
+# The PNG snapshots (--frames) are the program's, so the library stays free of OpenCV. They are
+# drawn with OpenCV and encoded by formats/png_encode: OpenCV's codec library would load over a
+# hundred shared libraries (through GDAL) at every start, 0.13 s of a short run.
 add_executable(endoproto-simulate main.cpp snapshots.cpp)
 target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json
-                      opencv_core opencv_imgproc opencv_imgcodecs)
+                      opencv_core opencv_imgproc)
 
 # The CLI test runs the executable: build it first. Deferred to the end of the configuration,
 # when the test targets exist.

@@ -5,12 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
+#include "formats/png_encode.hpp"
 
 namespace endoproto::sim {
 
@@ -102,9 +102,10 @@ int write_snapshots(const std::filesystem::path& dir, const ChainTrajectory& t,
     which.push_back(frames == 1 ? n - 1 : (k * (n - 1)) / (frames - 1));
 
   int written = 0;
+  cv::Mat img(H, W, CV_8UC3), rgb(H, W, CV_8UC3);  // reused: one allocation per run, not per frame
   for (std::size_t k = 0; k < which.size(); ++k) {
     const std::size_t s = which[k];
-    cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+    img.setTo(cv::Scalar(255, 255, 255));
     for (const auto& l : centre) polyline(img, l, cv::Scalar(215, 215, 215), 1);
     for (const auto* set : {&wall_a, &wall_b})
       for (const auto& l : *set) polyline(img, l, cv::Scalar(90, 90, 90), 2);
@@ -120,11 +121,12 @@ int write_snapshots(const std::filesystem::path& dir, const ChainTrajectory& t,
     std::snprintf(text, sizeof text, "t = %.3f s   insertion %.1f mm   largest link force %.4f N (run: %.4f N)",
                   t.time_s[s], t.insertion_mm[s], f_now, f_max);
     cv::putText(img, text, cv::Point(12, 24), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-    std::vector<uchar> png;
-    if (!cv::imencode(".png", img, png)) fail(dir.string(), "frames", "PNG encoding failed");
+    cv::cvtColor(img, rgb, cv::COLOR_BGR2RGB);
+    // Fast: a frame is mostly flat background, and a run writes many of them.
+    const std::string png = encode_png(rgb.data, rgb.cols, rgb.rows, 3, rgb.step, /*fast=*/true);
     char name[32];
     std::snprintf(name, sizeof name, "frame_%04zu.png", k);
-    write_file_atomic(dir / name, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+    write_file_atomic(dir / name, png);
     ++written;
   }
   return written;
