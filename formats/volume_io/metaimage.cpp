@@ -134,21 +134,11 @@ Volume read_metaimage(const fs::path& path, const ReadLimits& limits) {
   // The header from the file's first bytes when it ends there: raw LOCAL voxels are then read
   // straight into the volume, and the file is never copied whole into memory.
   FileHead head = read_file_head(path, kHeadBytes, limits.max_bytes);
-  MetaHeader h;
-  bool header_in_head = false;
-  if (!head.whole()) {
-    try {
-      h = parse_header(head.bytes, where);
-      header_in_head = h.data_offset < head.bytes.size();  // its last line ended inside the head
-    } catch (const FormatError&) {
-      // No ElementDataFile line in the head, say: the whole file decides.
-    }
-  }
-  if (!header_in_head) {
-    if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
-    head.file_size = static_cast<std::int64_t>(head.bytes.size());
-    h = parse_header(head.bytes, where);
-  }
+  const MetaHeader h = header_from_head<MetaHeader>(head, path, limits.max_bytes, [&](std::string_view bytes) {
+    MetaHeader parsed = parse_header(bytes, where);
+    const bool ended = parsed.data_offset < bytes.size();  // its last line ended inside the bytes
+    return std::pair{std::move(parsed), ended};
+  });
 
   if (const auto* type = h.get("ObjectType"); type && !iequals(*type, "Image"))
     fail(where, "ObjectType", quote(*type) + " is not an Image");
@@ -240,21 +230,12 @@ Volume read_metaimage(const fs::path& path, const ReadLimits& limits) {
   std::string detached_bytes;
   std::string_view data;
   std::string in_file;  // appended to truncation errors in a separate data file
-  // Raw voxels stored as the volume holds them are read straight into it, from `start` of `file`.
+  // Raw voxels stored as the volume holds them are read straight into it.
   const bool as_is = !compressed && stored_as_is(met->type, msb);
-  const auto read_in_place = [&](const fs::path& file, std::int64_t start, std::int64_t file_size) {
-    const std::int64_t present = file_size - start;
-    std::int64_t skip = header_size;
-    if (header_size == -1) {
-      require_bytes(where, "data", need, present, in_file);
-      skip = present - need;
-    } else if (header_size > present) {
-      fail(where, "HeaderSize", std::to_string(header_size) + " bytes exceed the data" + in_file);
-    }
-    return read_voxels_in_place(g, met->type, file, start + skip, present - skip, where, "data", in_file);
-  };
   if (iequals(data_file, "LOCAL")) {
-    if (as_is) return read_in_place(path, static_cast<std::int64_t>(h.data_offset), head.file_size);
+    if (as_is)
+      return read_voxels_in_place(g, met->type, path, static_cast<std::int64_t>(h.data_offset), head.file_size,
+                                  header_size, "HeaderSize", where);
     if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
     data = std::string_view(head.bytes).substr(h.data_offset);
   } else {
@@ -269,7 +250,9 @@ Volume read_metaimage(const fs::path& path, const ReadLimits& limits) {
       fail(where, "ElementDataFile", "data file " + quote(data_path.string()) + " does not exist");
     in_file = " in " + data_path.string();
     try {
-      if (as_is) return read_in_place(data_path, 0, read_file_head(data_path, 0, limits.max_bytes).file_size);
+      if (as_is)
+        return read_voxels_in_place(g, met->type, data_path, 0, read_file_head(data_path, 0, limits.max_bytes).file_size,
+                                    header_size, "HeaderSize", where, in_file);
       detached_bytes = read_file_bytes(data_path, limits.max_bytes);
     } catch (const FormatError& e) {
       if (!e.field().empty()) throw;  // about the data, already naming the header and the data file

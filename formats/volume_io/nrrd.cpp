@@ -201,22 +201,12 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
   // The header from the file's first bytes when it ends there: raw attached voxels are then read
   // straight into the volume, and the file is never copied whole into memory.
   FileHead head = read_file_head(path, kHeadBytes, limits.max_bytes);
-  NrrdHeader h;
-  bool header_in_head = false;
-  if (!head.whole()) {
-    try {
-      h = parse_header(head.bytes, where);
-      // A blank line inside the head, not one cut at its end ("\r" of a "\r\n" pair), ended it.
-      header_in_head = h.has_attached_data && h.data_offset < head.bytes.size();
-    } catch (const FormatError&) {
-      // A line cut at the head's end, say: the whole file decides.
-    }
-  }
-  if (!header_in_head) {
-    if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
-    head.file_size = static_cast<std::int64_t>(head.bytes.size());
-    h = parse_header(head.bytes, where);
-  }
+  const NrrdHeader h = header_from_head<NrrdHeader>(head, path, limits.max_bytes, [&](std::string_view bytes) {
+    NrrdHeader parsed = parse_header(bytes, where);
+    // A blank line inside the bytes, not one cut at their end ("\r" of a "\r\n" pair), ended it.
+    const bool ended = parsed.has_attached_data && parsed.data_offset < bytes.size();
+    return std::pair{std::move(parsed), ended};
+  });
   const auto require = [&](const char* key) -> const std::string& {
     const auto* v = h.get(key);
     if (!v) fail(where, key, "missing");
@@ -322,20 +312,8 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
   std::string detached_bytes;
   std::string_view data;
   std::string in_file;
-  // Raw voxels stored as the volume holds them are read straight into it, from `start` of `file`.
+  // Raw voxels stored as the volume holds them are read straight into it.
   const bool as_is = enc == Enc::Raw && line_skip == 0 && stored_as_is(type->type, big_endian);
-  const auto read_in_place = [&](const fs::path& file, std::int64_t start, std::int64_t file_size,
-                                 const std::string& suffix) {
-    const std::int64_t present = file_size - start;
-    std::int64_t skip = byte_skip;
-    if (byte_skip == -1) {
-      require_bytes(where, "data", need, present, suffix);
-      skip = present - need;
-    } else if (byte_skip > present) {
-      fail(where, "byte skip", std::to_string(byte_skip) + " bytes exceed the data" + suffix);
-    }
-    return read_voxels_in_place(g, type->type, file, start + skip, present - skip, where, "data", suffix);
-  };
   if (data_file) {
     if (data_file->empty()) fail(where, "data file", "is empty");
     if (data_file->find('%') != std::string::npos || iequals(data_file->substr(0, 4), "LIST") ||
@@ -350,7 +328,7 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
     try {
       if (as_is) {
         const std::int64_t size = read_file_head(data_path, 0, limits.max_bytes).file_size;
-        return read_in_place(data_path, 0, size, in_file);
+        return read_voxels_in_place(g, type->type, data_path, 0, size, byte_skip, "byte skip", where, in_file);
       }
       detached_bytes = read_file_bytes(data_path, limits.max_bytes);
     } catch (const FormatError& e) {
@@ -361,7 +339,9 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
   } else {
     if (!h.has_attached_data)
       fail(where, "data file", "missing (the header has no blank line before attached data and names no data file)");
-    if (as_is) return read_in_place(path, static_cast<std::int64_t>(h.data_offset), head.file_size, "");
+    if (as_is)
+      return read_voxels_in_place(g, type->type, path, static_cast<std::int64_t>(h.data_offset), head.file_size,
+                                  byte_skip, "byte skip", where);
     if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
     data = std::string_view(head.bytes).substr(h.data_offset);
   }

@@ -169,12 +169,19 @@ bool stored_as_is(ElementType type, bool big_endian) {
 }
 
 Volume read_voxels_in_place(const ImageGeometry& g, ElementType type, const std::filesystem::path& path,
-                            std::int64_t offset, std::int64_t available, std::string_view where,
-                            std::string_view field, std::string_view suffix) {
+                            std::int64_t start, std::int64_t file_size, std::int64_t skip,
+                            std::string_view skip_field, std::string_view where, std::string_view suffix) {
   const std::int64_t need = g.voxel_count() * element_bytes(type);
-  require_bytes(where, field, need, available, suffix);
+  const std::int64_t present = file_size - start;
+  if (skip == -1) {
+    require_bytes(where, "data", need, present, suffix);
+    skip = present - need;
+  } else if (skip > present) {
+    fail(where, skip_field, std::to_string(skip) + " bytes exceed the data" + std::string(suffix));
+  }
+  require_bytes(where, "data", need, present - skip, suffix);
   Volume v = make_volume(g, pixel_type_for(type));
-  std::visit([&](auto& out) { read_file_range(path, offset, out.data(), need); }, v.voxels);
+  std::visit([&](auto& out) { read_file_range(path, start + skip, out.data(), need); }, v.voxels);
   return v;
 }
 

@@ -11,6 +11,8 @@
 #include <string_view>
 #include <vector>
 
+#include "formats/error.hpp"
+#include "formats/file_io.hpp"
 #include "formats/image_geometry.hpp"
 #include "formats/limits.hpp"
 #include "formats/volume.hpp"
@@ -63,13 +65,33 @@ Volume decode_voxels(const ImageGeometry& g, std::string_view data, ElementType 
 // Volume of pixel_type_for(type) on this machine: a reader can then read them straight into it.
 bool stored_as_is(ElementType type, bool big_endian);
 
-// The volume whose voxels are the `voxel_count * element_bytes(type)` bytes at `offset` of
-// `path`, read straight into its storage (no copy of the file in memory; stored_as_is must hold).
-// `available` is the number of bytes the file has from `offset` on: fewer than needed is
-// reported as truncated data, as decode_voxels does, before the volume is allocated.
+// The volume whose voxels are the `voxel_count * element_bytes(type)` bytes of `path` that
+// follow `skip` bytes after byte `start` (the data's first byte), or with skip = -1 the file's
+// last bytes (MetaImage "HeaderSize", NRRD "byte skip"); `file_size` is the file's size. They are
+// read straight into the volume's storage (no copy of the file in memory; stored_as_is must
+// hold). Too few bytes is reported as truncated "data", a skip past the data on `skip_field`,
+// before the volume is allocated. `suffix` ends those messages (" in <data file>").
 Volume read_voxels_in_place(const ImageGeometry& g, ElementType type, const std::filesystem::path& path,
-                            std::int64_t offset, std::int64_t available, std::string_view where,
-                            std::string_view field, std::string_view suffix = {});
+                            std::int64_t start, std::int64_t file_size, std::int64_t skip,
+                            std::string_view skip_field, std::string_view where, std::string_view suffix = {});
+
+// A header parsed from a file's first bytes (`head`, from read_file_head) when it ends inside
+// them, else from the whole file, which then replaces head.bytes. `parse(bytes)` returns the
+// header and whether it ended inside `bytes` (not at their very end, where a line may be cut);
+// a FormatError from the head alone counts as not ended there.
+template <class Header, class Parse>
+Header header_from_head(FileHead& head, const std::filesystem::path& path, std::int64_t max_bytes, Parse parse) {
+  if (!head.whole()) {
+    try {
+      auto [h, ended] = parse(std::string_view(head.bytes));
+      if (ended) return h;
+    } catch (const FormatError&) {
+    }
+    head.bytes = read_file_bytes(path, max_bytes);
+    head.file_size = static_cast<std::int64_t>(head.bytes.size());
+  }
+  return parse(std::string_view(head.bytes)).first;
+}
 
 // Builds a volume from whitespace-separated decimal values (NRRD "encoding: ascii"). Fails when
 // fewer than voxel_count values are present, a token is not a number, or an integer value is

@@ -31,12 +31,7 @@ namespace {
 constexpr std::size_t kHugePage = std::size_t{2} << 20;
 constexpr std::size_t kAdviseFrom = std::size_t{4} << 20;
 
-void advise_huge(void* p, std::size_t n) {
-  const std::uintptr_t begin = reinterpret_cast<std::uintptr_t>(p);
-  const std::uintptr_t lo = (begin + kHugePage - 1) & ~(kHugePage - 1);
-  const std::uintptr_t hi = (begin + n) & ~(kHugePage - 1);
-  if (hi > lo) (void)::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
-}
+std::size_t whole_huge_pages(std::size_t n) { return (n + kHugePage - 1) & ~(kHugePage - 1); }
 
 }  // namespace
 
@@ -47,9 +42,10 @@ void* operator new(std::size_t n) {
     // huge pages (malloc's own placement left a few MiB of 4 KiB pages at its ends, and on a
     // virtual machine 4 KiB pages cost even once touched: a 9 MB grid zeroed and read in 5 ms
     // aligned, 12-15 ms not). free() takes aligned blocks as it takes any other.
-    void* p = n >= kAdviseFrom ? std::aligned_alloc(kHugePage, (n + kHugePage - 1) & ~(kHugePage - 1)) : std::malloc(n);
+    const bool big = n >= kAdviseFrom;
+    void* p = big ? std::aligned_alloc(kHugePage, whole_huge_pages(n)) : std::malloc(n);
     if (p) {
-      if (n >= kAdviseFrom) advise_huge(p, (n + kHugePage - 1) & ~(kHugePage - 1));
+      if (big) (void)::madvise(p, whole_huge_pages(n), MADV_HUGEPAGE);
       return p;
     }
     const std::new_handler handler = std::get_new_handler();
