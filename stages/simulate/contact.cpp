@@ -28,18 +28,34 @@ std::vector<InteractionPoint> make_interaction_points(const ChainModel& model, i
 
 namespace {
 
+// Distance of world point p from the entry axis, and the offset vector (m).
+Vec3 radial_offset(const Vec3& p, const ContactParams& params) {
+  const Vec3 e = p - params.entry_point_m;
+  return e - e.dot(params.entry_direction) * params.entry_direction;
+}
+
 void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& grid,
                      const InteractionPoint& ip, const ContactParams& params, ContactSummary& s) {
   const Mat3& R = data.world_R[ip.body];
   const Vec3 p_world = data.world_p[ip.body] + R * ip.local_m;
-  if ((p_world - params.entry_point_m).dot(params.entry_direction) < 0.0) return;
-  ++s.grid_samples;
-  const DistanceSample g = grid.sample(p_world * 1000.0, params.interpolation);
-  if (!(g.distance_mm > 0.0)) return;
-  const double norm = g.gradient.norm();
-  if (!(norm > 1e-12)) return;
-  const Vec3 n_out = g.gradient / norm;  // out of the lumen, into the tissue
-  const double delta = g.distance_mm * 1e-3;
+  const bool introducer = (p_world - params.entry_point_m).dot(params.entry_direction) < 0.0;
+  Vec3 n_out;  // out of the lumen (or the bore), into the wall
+  double delta;
+  if (introducer) {
+    const Vec3 r = radial_offset(p_world, params);
+    const double rn = r.norm();
+    if (!(rn > params.introducer_radius_m)) return;
+    n_out = r / rn;
+    delta = rn - params.introducer_radius_m;
+  } else {
+    ++s.grid_samples;
+    const DistanceSample g = grid.sample(p_world * 1000.0, params.interpolation);
+    if (!(g.distance_mm > 0.0)) return;
+    const double norm = g.gradient.norm();
+    if (!(norm > 1e-12)) return;
+    n_out = g.gradient / norm;
+    delta = g.distance_mm * 1e-3;
+  }
 
   const Vec6& v = data.v[ip.body];  // body frame, at the body origin
   const Vec3 v_local = v.tail<3>() + v.head<3>().cross(ip.local_m);
@@ -84,6 +100,14 @@ void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& gri
     }
   }
 
+  if (introducer) {
+    s.introducer_normal_force_N += fn;
+    if (delta > s.introducer_max_penetration_m) {
+      s.introducer_max_penetration_m = delta;
+      s.introducer_max_penetration_body = ip.body;
+    }
+    return;
+  }
   ++s.active_points;
   s.total_normal_force_N += fn;
   s.max_normal_force_N = std::max(s.max_normal_force_N, fn);
@@ -106,6 +130,9 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
   s.max_penetration_body = -1;
   s.active_points = 0;
   s.grid_samples = 0;
+  s.introducer_normal_force_N = 0.0;
+  s.introducer_max_penetration_m = 0.0;
+  s.introducer_max_penetration_body = -1;
   s.body_normal_force_N.assign(static_cast<size_t>(model.dofs()), 0.0);
   s.body_normal_force_local_N.assign(static_cast<size_t>(model.dofs()), Vec3::Zero());
   const double margin_m = params.broad_phase_margin_mm * 1e-3;
@@ -114,10 +141,19 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
     cache->slack_m.assign(points.size() + static_cast<std::size_t>(model.dofs()), 0.0);
     cache->centre_m.assign(cache->slack_m.size(), Vec3::Zero());
   }
+  // Where a body part (a segment a-b of the chain's axis, or a point a = b, dilated by rho)
+  // reaches behind the entry plane, it is clear of the introducer's bore when both ends are:
+  // the distance from the axis is convex along a segment.
+  const double bore = params.introducer_radius_m;
+  auto behind = [&](const Vec3& p) { return (p - params.entry_point_m).dot(params.entry_direction); };
+  auto bore_clear = [&](const Vec3& a, const Vec3& b, double rho) {
+    if (std::min(behind(a), behind(b)) >= rho) return true;
+    return radial_offset(a, params).norm() + rho < bore && radial_offset(b, params).norm() + rho < bore;
+  };
   // True when the sphere (centre c, radius rho, metres) is wholly behind the entry plane, or
   // proved inside the lumen by one sample or by the cache (slot k).
-  auto clear = [&](const Vec3& c, double rho, std::size_t k) {
-    if ((c - params.entry_point_m).dot(params.entry_direction) < -rho) return true;
+  auto grid_clear = [&](const Vec3& c, double rho, std::size_t k) {
+    if (behind(c) < -rho) return true;
     if (cache) {
       if (cache->slack_m[k] > 0.0 && (c - cache->centre_m[k]).norm() < cache->slack_m[k]) return true;
     }
@@ -138,8 +174,10 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
     if (params.broad_phase) {
       if (body != link_body) {
         link_body = body;
-        const double half = 0.5 * model.length_m[body];
-        if (clear(data.world_p[body] + R.col(2) * half, half + model.link_radius_m, n + static_cast<std::size_t>(body))) {
+        const double L = model.length_m[body], r = model.link_radius_m;
+        const Vec3& a = data.world_p[body];
+        if (bore_clear(a, a + R.col(2) * L, r) &&
+            grid_clear(a + R.col(2) * (0.5 * L), 0.5 * L + r, n + static_cast<std::size_t>(body))) {
           while (i < n && points[i].body == body) ++i;
           continue;
         }
@@ -150,8 +188,8 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
         rho = std::max(rho, points[end].local_m.head<2>().norm());
         ++end;
       }
-      if (end - i > 1 &&
-          clear(data.world_p[body] + R.col(2) * first.local_m.z(), rho, i)) {
+      const Vec3 c = data.world_p[body] + R.col(2) * first.local_m.z();
+      if (end - i > 1 && bore_clear(c, c, rho) && grid_clear(c, rho, i)) {
         i = end;
         continue;
       }

@@ -8,6 +8,7 @@
 // The grid is in LPS millimetres; the solver works in metres: world_m = world_mm / 1000.
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include "formats/distance_grid.hpp"
@@ -34,15 +35,21 @@ struct ContactParams {
   // which proves every point of the ring inside the lumen because a distance is 1-Lipschitz;
   // a whole link is skipped the same way from its centre with rho = L/2 + r. The margin covers
   // the difference between the two interpolants and the true distance, which vanishes where the
-  // field is linear at the voxel scale (a wall whose curvature radius is many voxels). Rings
-  // and links wholly behind the entry plane are skipped without sampling.
+  // field is linear at the voxel scale (a wall whose curvature radius is many voxels). Behind
+  // the entry plane, rings and links are tested against the introducer's bore instead, which
+  // needs no sample.
   bool broad_phase = true;
   double broad_phase_margin_mm = 0.5;
   // The duct entry (world, m) and the insertion direction (unit, world). Points behind the entry
   // plane, (p - entry_point) . entry_direction < 0, are still in the introducer outside the
-  // patient and feel no contact. A zero direction disables the test.
+  // patient: a straight rigid tube along the entry axis, of bore radius introducer_radius_m,
+  // that keeps the proximal chain from buckling under the drive's push. Its wall acts on them by
+  // the same law as the duct's, with delta = (distance from the axis) - introducer_radius_m and
+  // the normal radial; an infinite radius leaves them free. A zero direction disables the test
+  // (every point samples the grid).
   Vec3 entry_point_m = Vec3::Zero();
   Vec3 entry_direction = Vec3::Zero();
+  double introducer_radius_m = std::numeric_limits<double>::infinity();
 };
 
 struct InteractionPoint {
@@ -67,6 +74,11 @@ struct ContactSummary {
   // of the lumen (from the link into the wall): what a force sensor on the link reads.
   std::vector<Vec3> body_normal_force_local_N;
   long grid_samples = 0;  // samples taken by the last call (broad and narrow phase)
+  // The introducer's share, kept apart from the figures above, which are the duct wall's (what
+  // the patient feels and the sensors read): sum of its normal forces and its deepest delta.
+  double introducer_normal_force_N = 0.0;
+  double introducer_max_penetration_m = 0.0;
+  int introducer_max_penetration_body = -1;
 };
 
 // Broad-phase memory across calls, one per simulation: for each link sphere and ring sphere,

@@ -77,6 +77,7 @@ void place_at_entry(SimulationModel& model, const DuctEntry& entry) {
   model.chain.base_position_m = entry.source_mm * 1e-3 - length_m * z;
   model.contact.entry_point_m = (entry.source_mm + entry.introducer_depth_mm * entry.tangent) * 1e-3;
   model.contact.entry_direction = z;
+  model.contact.introducer_radius_m = model.chain.link_radius_m + kIntroducerClearanceMm * 1e-3;
 }
 
 static double distance_to_centreline_mm(const Centreline& c, const Vec3& p_mm) {

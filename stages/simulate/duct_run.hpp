@@ -1,7 +1,9 @@
 // A run of the chain pushed into a duct: the distance grid (LPS mm) and its centreline place the
 // entry; the chain starts outside the patient with its head at the centreline's source, aligned
 // with the source tangent, and is pushed in along it. Points still behind the entry plane are in
-// the introducer and feel no contact. The base frame is the project frame in metres
+// the introducer, a straight rigid tube on the entry axis whose bore clears the chain by
+// kIntroducerClearanceMm: its wall, not the grid's, holds them (the proximal chain, free, would
+// buckle under any push above its joints' stiffness over a link length). The base frame is the project frame in metres
 // (world_m = LPS_mm / 1000). Gravity is off unless given (the patient's orientation on the
 // table is not part of the grid).
 #pragma once
@@ -22,7 +24,7 @@ struct DuctEntry {
   Eigen::Vector3d tangent;    // unit, into the duct
   double longest_path_mm = 0.0;  // largest arc length from the source
   // How far past the source (along the tangent) the introducer reaches: points nearer the
-  // source than this feel no contact. At an opening the source lies on the cap that closes the
+  // source than this feel the introducer's wall, not the grid's. At an opening the source lies on the cap that closes the
   // duct at the volume's border, so a head starting there would sit in the cap; the introducer
   // ends where the centreline first clears the cap and wall by the link radius plus
   // kEntryClearanceMarginMm. Zero when the source itself clears.
@@ -30,6 +32,9 @@ struct DuctEntry {
 };
 
 inline constexpr double kEntryClearanceMarginMm = 0.5;
+// Radial play of the chain in the introducer's bore, mm: a sliding fit, tight enough that a
+// 6 mm link tilts by under 5 degrees in it.
+inline constexpr double kIntroducerClearanceMm = 0.25;
 
 // The source point and tangent; checks before any simulation that every centreline point lies
 // in the grid's lumen (phi < a quarter of the smallest voxel spacing: the ends at the duct's
@@ -50,7 +55,8 @@ double introducer_depth_mm(const CentrelineBranch& branch, const DistanceGrid& g
                            double link_radius_mm);
 
 // Places the chain's base behind the entry so that the straight chain ends at the source, and
-// the contact's entry plane at the introducer's end.
+// the contact's entry plane at the introducer's end, with its bore (link radius plus
+// kIntroducerClearanceMm).
 void place_at_entry(SimulationModel& model, const DuctEntry& entry);
 
 struct DuctRunOptions {

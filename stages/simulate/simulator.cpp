@@ -326,6 +326,12 @@ void Simulation::step() {
                   contact_.max_penetration_m * 1e3, model_.chain.link_radius_m * 1e3);
     throw SimulationError(time_, contact_.max_penetration_body, buf);
   }
+  if (options_.grid && contact_.introducer_max_penetration_m > model_.chain.link_radius_m) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "pressed %.3f mm into the introducer's wall, deeper than the link radius %.3f mm",
+                  contact_.introducer_max_penetration_m * 1e3, model_.chain.link_radius_m * 1e3);
+    throw SimulationError(time_, contact_.introducer_max_penetration_body, buf);
+  }
 
   if (self_contact_.max_overlap_m > model_.chain.link_radius_m) {
     char buf[160];

@@ -211,3 +211,74 @@ TEST(Contact, LinearisationMatchesFiniteDifferences) {
     EXPECT_LE((col - J_K.col(0)).norm(), 1e-4 * J_K.col(0).norm()) << col.transpose() << "\n" << J_K.col(0).transpose();
   }
 }
+
+TEST(Contact, IntroducerBoreHoldsThePointsBehindTheEntryPlane) {
+  // One link along world z from the origin, radius 1.5 mm, wholly behind the entry plane at
+  // z = 20 mm; the bore (radius 1.75 mm) is centred on the z axis. The grid's wall (x = 9 mm) is
+  // out of reach, so every force comes from the bore: with the link's axis offset by 0.5 mm
+  // along x, a surface point at angle a lies at |(0.5 + 1.5 cos a, 1.5 sin a)| mm from the axis
+  // and is pushed back radially by k times its excess over 1.75 mm.
+  ChainModel m = make_cylinder_chain({0.01}, 0.0015, 0.0, 7900, 0.001);
+  const DistanceGrid grid = plane_grid(9.0);
+  ContactParams params;
+  params.friction_coefficient = 0.0;
+  params.damping_Ns_m = 0.0;
+  params.interpolation = GridInterpolation::Trilinear;
+  params.entry_point_m = Vec3(0, 0, 0.02);
+  params.entry_direction = Vec3::UnitZ();
+  params.introducer_radius_m = 0.00175;
+  const auto pts = make_interaction_points(m, 3, 8);
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(2), qd = Eigen::VectorXd::Zero(2);
+
+  // Centred: nothing touches, and the broad phase proves it without a grid sample.
+  {
+    ChainData d(m);
+    forward_kinematics(m, d, q, qd);
+    ContactSummary s;
+    accumulate_contact_forces(m, d, grid, pts, params, s);
+    EXPECT_EQ(s.introducer_normal_force_N, 0.0);
+    EXPECT_EQ(s.grid_samples, 0);
+    EXPECT_EQ(d.f_ext[1].norm(), 0.0);
+  }
+
+  m.base_position_m = Vec3(0.0005, 0, 0);
+  double expected_N = 0.0, expected_fx = 0.0, deepest = 0.0;
+  for (const InteractionPoint& p : pts) {
+    const Eigen::Vector2d r = Eigen::Vector2d(0.0005, 0) + p.local_m.head<2>();
+    const double excess = r.norm() - 0.00175;
+    if (excess <= 0) continue;
+    expected_N += params.stiffness_N_m * excess;
+    expected_fx -= params.stiffness_N_m * excess * r.x() / r.norm();
+    deepest = std::max(deepest, excess);
+  }
+  ASSERT_GT(expected_N, 0.0);
+  for (bool broad : {true, false}) {
+    params.broad_phase = broad;
+    ChainData d(m);
+    forward_kinematics(m, d, q, qd);
+    ContactSummary s;
+    accumulate_contact_forces(m, d, grid, pts, params, s);
+    // The wall's figures (what the patient feels, what the sensors read) stay at zero.
+    EXPECT_EQ(s.total_normal_force_N, 0.0);
+    EXPECT_EQ(s.active_points, 0);
+    EXPECT_EQ(s.max_penetration_m, 0.0);
+    EXPECT_EQ(s.grid_samples, 0) << "broad phase " << broad;
+    EXPECT_NEAR(s.introducer_normal_force_N, expected_N, 1e-12);
+    EXPECT_NEAR(s.introducer_max_penetration_m, deepest, 1e-15);
+    EXPECT_EQ(s.introducer_max_penetration_body, 1);
+    EXPECT_NEAR(d.f_ext[1][3], expected_fx, 1e-12);  // back towards the axis
+    EXPECT_NEAR(d.f_ext[1][4], 0.0, 1e-12);
+    EXPECT_NEAR(d.f_ext[1][5], 0.0, 1e-15);
+  }
+
+  // Half past the entry plane (z 15..25 mm): the rings beyond it sample the grid instead.
+  m.base_position_m = Vec3(0.0005, 0, 0.015);
+  params.broad_phase = false;
+  ChainData d(m);
+  forward_kinematics(m, d, q, qd);
+  ContactSummary s;
+  accumulate_contact_forces(m, d, grid, pts, params, s);
+  EXPECT_GT(s.grid_samples, 0);
+  EXPECT_GT(s.introducer_normal_force_N, 0.0);
+  EXPECT_LT(s.introducer_normal_force_N, expected_N);
+}

@@ -8,15 +8,18 @@
 //            and still reaches the end
 // The measured figures are printed.
 //
-// The follow figure on the aorta is checked. The agents comparison and the helix are DISABLED_
-// (run them with --gtest_also_run_disabled_tests): they do not meet the figures yet. Measured
-// with the implicit integrator at 5e-4 s (12 links of 6 mm and 3 mm diameter, 10 mm/s, to
-// 79.1 mm; 0.1 s of one core per run): passive peak 4.6 mN, mean 0.10 mN, penetration
-// 0.0056 mm; follow peak 11.6 mN, penetration 0.012 mm; agents the same as passive (its
-// sensors, at 1 mN, hardly fire: in this wide aorta the passive chain barely touches, so there
-// is little for the agents to relieve). On the helix (radius 3 mm), the passive chain jams
-// after 11.3 s and the drive presses link 18 1.8 mm into the wall, deeper than its radius: the
-// run stops on the divergence guard.
+// The follow figures, on the aorta and on a tortuous phantom, are checked. The agents
+// comparisons are DISABLED_ (run them with --gtest_also_run_disabled_tests): they do not meet the
+// figures yet. Measured with the implicit integrator at 5e-4 s, 10 mm/s, on one core:
+//   aorta (12 links of 6 mm and 3 mm diameter, to 79.1 mm): passive peak 4.4 mN, mean 0.1 mN,
+//     penetration 0.006 mm; follow peak 24.6 mN, penetration 0.019 mm; agents the same as
+//     passive: in this wide aorta the passive chain touches with its head alone, below the
+//     sensors' 1 mN most of the time, so there is little for the agents to relieve.
+//   helix (35 links, to 217.5 mm): passive peak 63.8 mN, mean 27.3 mN; follow peak 31.7 mN,
+//     mean 10.2 mN, penetration 0.022 mm; agents peak 173 mN, mean 60.6 mN. Each agent relieves
+//     its own link (alone, agent 33 halves its link's mean force) by pushing its neighbours into
+//     the wall: in a bend every joint has to turn the same way, and the protocol's opposite
+//     order undoes the next agent's.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -203,19 +206,37 @@ TEST(Control, DISABLED_AortaAgentsRelieveTheWall) {
   check_agents(push_all("aorta", duct, 10.0, true));
 }
 
-TEST(Control, DISABLED_TortuousPhantomFollowAvoidsTheWallAgentsRelieveIt) {
+// The tortuous phantom: a helix of 1.25 turns, radius 20 mm and pitch 80 mm (curvature radius
+// 28 mm, torsion 0.023 rad/mm), lumen radius 3 mm, at 0.5 mm spacing with the phantom's noise.
+// A tighter coil is out of this chain's reach: with the joint axes alternating, one axis type
+// carries a bend in its plane alone, so each of its joints turns by 2 L kappa, and the 30 degree
+// stops hold 6 mm links to a curvature radius above 23 mm.
+std::string helix_duct(const Scratch& dir, Duct& duct) {
+  const std::string e = run("endoproto-phantom",
+                            "--shape helix --radius 3 --helix-radius 20 --pitch 80 --turns 1.25 --size 104,104,240 "
+                            "--spacing 0.5 --seed 5 --threads 1 --out " +
+                                (dir / "volume.mha") + " --truth " + (dir / "truth"));
+  if (!e.empty()) return e;
+  // Lumen 1000, background 100 (the phantom's defaults): the wall is at the 550 level.
+  return make_duct(dir / "volume.mha", "--iso 550 --threads 1", dir, duct);
+}
+
+TEST(Control, TortuousPhantomFollowReachesTheEndOffTheWall) {
   for (const char* p : {"endoproto-phantom", "endoproto-devoxelise", "endoproto-centreline"})
     if (!have(p)) GTEST_SKIP() << p << " is not built";
-  const Scratch dir("helix");
-  const std::string e0 = run("endoproto-phantom",
-                             "--shape helix --radius 3 --size 96,96,160 --spacing 0.5 --seed 5 --threads 1 --out " +
-                                 (dir / "volume.mha") + " --truth " + (dir / "truth"));
-  ASSERT_TRUE(e0.empty()) << e0;
+  const Scratch dir("helix-follow");
   Duct duct;
-  // Lumen 1000, background 100 (the phantom's defaults): the wall is at the 550 level.
-  const std::string e = make_duct(dir / "volume.mha", "--iso 550 --threads 1", dir, duct);
+  const std::string e = helix_duct(dir, duct);
   ASSERT_TRUE(e.empty()) << e;
-  const Runs r = push_all("helix", duct, 10.0, true);
-  check_follow(r);
-  check_agents(r);
+  check_follow(push_all("helix", duct, 10.0, false));
+}
+
+TEST(Control, DISABLED_TortuousPhantomAgentsRelieveTheWall) {
+  for (const char* p : {"endoproto-phantom", "endoproto-devoxelise", "endoproto-centreline"})
+    if (!have(p)) GTEST_SKIP() << p << " is not built";
+  const Scratch dir("helix-agents");
+  Duct duct;
+  const std::string e = helix_duct(dir, duct);
+  ASSERT_TRUE(e.empty()) << e;
+  check_agents(push_all("helix", duct, 10.0, true));
 }
