@@ -315,7 +315,8 @@ void read_controller(Fields& top, ControllerDesign& d) {
   const json* a = f.object("agents");
   Fields fa(a ? *a : empty_object(), f.path_of("agents"), top.where());
   d.agents.threshold_N = fa.number("threshold_N", d.agents.threshold_N);
-  d.agents.gain_deg_per_N = fa.number("gain_deg_per_N", d.agents.gain_deg_per_N);
+  d.agents.yield_gain = fa.number("yield_gain", d.agents.yield_gain);
+  d.agents.opposite_order_fraction = fa.number("opposite_order_fraction", d.agents.opposite_order_fraction);
   d.agents.links_per_agent = fa.integer("links_per_agent", d.agents.links_per_agent);
   fa.finish();
   f.finish();
@@ -503,7 +504,8 @@ void validate_chain_design(const ChainDesign& d, std::string_view where) {
   c.non_negative("controller.kp_W_per_rad", r.kp_W_per_rad);
   c.non_negative("controller.ki_W_per_rad_s", r.ki_W_per_rad_s);
   c.non_negative("controller.agents.threshold_N", r.agents.threshold_N);
-  c.non_negative("controller.agents.gain_deg_per_N", r.agents.gain_deg_per_N);
+  c.non_negative("controller.agents.yield_gain", r.agents.yield_gain);
+  c.in_range("controller.agents.opposite_order_fraction", r.agents.opposite_order_fraction, 0.0, 1.0);
   c.int_range("controller.agents.links_per_agent", r.agents.links_per_agent, 2, kMaxLinks);
 
   c.finite("base.insertion_speed_mm_per_s", d.base.insertion_speed_mm_per_s);
@@ -620,7 +622,8 @@ std::string to_json_text(const ChainDesign& d) {
   controller["ki_W_per_rad_s"] = d.controller.ki_W_per_rad_s;
   ordered_json agents;
   agents["threshold_N"] = d.controller.agents.threshold_N;
-  agents["gain_deg_per_N"] = d.controller.agents.gain_deg_per_N;
+  agents["yield_gain"] = d.controller.agents.yield_gain;
+  agents["opposite_order_fraction"] = d.controller.agents.opposite_order_fraction;
   agents["links_per_agent"] = d.controller.agents.links_per_agent;
   controller["agents"] = agents;
   j["controller"] = controller;

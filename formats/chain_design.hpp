@@ -21,7 +21,8 @@
 //    "sma":        {"wire_diameter_mm", ..., see SmaDesign},
 //    "contact":    {"model": "kelvin_voigt" | "hunt_crossley", ..., see ContactDesign},
 //    "controller": {"type": "passive" | "follow" | "agents", "kp_W_per_rad", "ki_W_per_rad_s",
-//                   "agents": {"threshold_N", "gain_deg_per_N", "links_per_agent"}},
+//                   "agents": {"threshold_N", "yield_gain", "opposite_order_fraction",
+//                              "links_per_agent"}},
 //    "base":       {"insertion_speed_mm_per_s", "max_insertion_force_N"}}
 // The JSON path of a field is its C++ path: design.sma.A_f_C is "sma.A_f_C".
 #pragma once
@@ -163,17 +164,23 @@ struct ContactDesign {
 enum class ControllerType {
   Passive,  // no power: the chain is pushed and bent by contact only
   Follow,   // trajectory follow-up: joint angle orders from the trajectory, PI per joint
-  Agents,   // multi-agent: contact on a link orders the joints around it to relieve the force
+  Agents,   // multi-agent: joints yield to the torque of the contact sensed at and beyond them
 };
 
-// Multi-agent control (paper 2.3.3): a force above threshold_N on a link orders the preceding
-// joint to bend away by gain_deg_per_N per newton and the next joint the opposite way, keeping
-// the head's orientation; agents group links_per_agent consecutive links (the paper: at least 2
-// for stability, 4 in 3D because the axes alternate).
+// Multi-agent control (paper 2.3.3, stages/simulate/agents.hpp): agents of links_per_agent
+// consecutive links (the paper: at least 2 for stability, 4 in 3D because the axes alternate)
+// pass the wrench of the contact they sense towards the base; while a link at or beyond a
+// joint senses more than threshold_N, the joint is ordered to yield to the wall's torque on it,
+// yield_gain times past where the wall alone would push it, and the next joint of its type the
+// opposite order, opposite_order_fraction of it, keeping part of the head's orientation.
 struct AgentsDesign {
-  double threshold_N = 0.01;     // contact force below which an agent does nothing. Default 10 mN
-  double gain_deg_per_N = 50.0;  // angle order per newton. Default: 0.1 N bends by 5 degrees
-  int links_per_agent = 4;       // >= 2
+  // Sensed force below which a link reports no contact, N. Default 1 mN: a passive chain of the
+  // default design bears 10 to 30 mN on the wall in a tortuous duct, spread over its links, a
+  // few mN each; piezoelectric films resolve well below that.
+  double threshold_N = 0.001;
+  double yield_gain = 1.0;               // >= 0. Default 1: the order leads the angle by the wall's own deflection
+  double opposite_order_fraction = 0.25; // in [0, 1]. Default 0.25; the paper's protocol is 1
+  int links_per_agent = 4;               // >= 2
 
   bool operator==(const AgentsDesign&) const = default;
 };

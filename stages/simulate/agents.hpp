@@ -1,39 +1,45 @@
 // Multi-agent control (paper, section 2.3.3, after Duhaut's multi-agent inverse kinematics):
-// the chain's conformation is driven by contact alone, by independent agents that exchange no
-// global information.
+// the chain's conformation is driven by contact alone, by agents that know their own links and
+// talk to their two neighbours only: no centreline, no map of the duct, no world position.
 //
-// Agents. Every link i carries a force sensor (the paper's piezoelectric film; here the sum of
+// Sensors. Every link i carries a force sensor (the paper's piezoelectric film; here the sum of
 // the link's contact normal forces in its own frame, ContactSummary::body_normal_force_local_N,
-// pointing from the link into the wall) and is the sensing link of one agent. The agent spans
-// K = links_per_agent consecutive links around it, links i - K/2 + 1 .. i + K/2, and commands
-// their joints (joint j turns link j). The joint axes alternate between x and y, so one axis
-// type bends the chain in one plane only: in 3D an agent needs two joints of each type, one
-// before its sensing link and one after it, which makes four links (the paper: at least two
+// pointing from the link into the wall), read as a force applied at the link's centre.
+//
+// Agents. Agent j owns joint j and the K = links_per_agent links j .. j + K - 1 that follow it
+// (agents overlap, one per joint). The joint axes alternate between x and y, so one axis type
+// bends the chain in one plane only: an agent needs two joints of each type to both relieve a
+// contact and give the opposite order, which makes four links in 3D (the paper: at least two
 // links in 2D, four in 3D).
 //
-// Protocol of agent i, every control period, with F the sensed force (link i frame):
-//   1. |F| <= threshold_N: no contact; its orders relax towards zero with the time constant
-//      relax_time_s (a free link gives back what it took, so the chain straightens again behind
-//      a bend instead of keeping every bend it met), and are dropped below release_rad.
-//   2. Otherwise, for each axis type t in {x, y}: p_t is the last joint of type t at or before i
-//      in the agent, n_t the first joint of type t after i in the agent. u_t is the displacement
-//      of the sensing point (link i's centre) per radian of joint p_t, computed in link i's frame
-//      from the agent's own joint angles (joint i and i - 1 only: local information). The force
-//      component along it, F_t = F . u_t / |u_t| (N), is the interaction that turning p_t changes;
-//      the agent's order amplitude m_t (rad) moves against it, integrating
-//          dm_t/dt = -(gain_rad_per_N / integration_time_s) (|F| - threshold_N) / |F| * F_t,
-//      so the order keeps growing until the interaction falls to the threshold: the actuators,
-//      not the wall, come to hold the bend.
-//   3. The agent sends +m_t to joint p_t (to reduce the interaction) and -m_t to joint n_t (the
-//      opposite order): between the two joints the chain is tilted away from the wall, beyond
-//      n_t it is shifted sideways but keeps its orientation, so an agent never turns the head.
-//      An agent without n_t (near the head) sends the first order only; without p_t (near the
-//      base) it has no order for that axis.
-//   4. Joint j's order is the sum of the orders it receives, clamped to the joint's stop, and
-//      goes through the SMA servo of the joint (a PI controller on the angle error setting the
-//      heating power), as the follow controller's orders do. A joint that receives no order is
-//      not driven at all: it is left to its springs as under the passive controller, so the
-//      agents stiffen nothing where nothing touches.
+// Protocol, every control period, from the head to the base (one message per neighbour):
+//   1. Agent j receives from agent j + 1 the wrench W_{j+1} (force and moment, in link j + 1's
+//      frame, about joint j + 1) of all contact forces on links j + 1 .. N, and whether any of
+//      those links senses more than threshold_N. It moves the wrench to its own frame through
+//      joint j + 1's angle and link j's length, adds its own link's sensed force (reversed: the
+//      wall's push on the link), and passes W_j on to agent j - 1.
+//   2. The component of W_j's moment along joint j's axis, M_j (N m), is the wall's torque on the
+//      joint: what bends the chain into the duct's shape against the sheath and the SMA springs.
+//      The agent orders the joint to yield to it, past where the wall alone would push it:
+//          order_j = q_j + yield_gain * M_j / k_j,
+//      with k_j the joint's passive stiffness (sheath plus both springs, martensitic). The
+//      order leads the angle while the wall pushes, so the joint's SMA servo takes over the
+//      bending moment and the wall's force falls (the interaction decreases); at M_j = 0 the
+//      order is the angle itself and the servo holds what it carries.
+//   3. It sends the opposite order, -opposite_order_fraction * yield_gain * M_j / k_j, to the
+//      next joint of the same axis type among its own links (j + 2 with alternating axes, when
+//      K >= 3): a fraction of the tilt is undone beyond it, so the distal chain, and the head,
+//      keep part of their orientation. The paper's protocol gives the whole opposite order
+//      (fraction 1), which in a bend undoes what the next agent does: every joint there has to
+//      turn the same way.
+//   4. A joint is driven (its order goes through the SMA servo, a PI on the angle error setting
+//      the heating power, as the follow controller's orders do) while some link at or beyond it
+//      senses more than threshold_N, or did within relax_time_s, or it receives an opposite
+//      order; otherwise it is left to its springs as under the passive controller, so the
+//      agents stiffen nothing where nothing touches. Orders are clamped to the joint's stop.
+// The wall's moment about joint j takes in every contact beyond it (step 1's chain of messages),
+// not only the agent's own links: a contact at the head bends the whole chain behind it, and a
+// joint that yields to its own links' forces alone pushes the others into the wall.
 // The controller is deterministic: no random draw; same inputs, same orders.
 #pragma once
 
@@ -46,34 +52,33 @@ namespace endoproto::sim {
 
 class AgentsController {
  public:
-  // Allocates the agents' state from the model (links, axes, AgentParams).
+  // Allocates the agents' state from the model (links, axes, stiffnesses, AgentParams).
   explicit AgentsController(const SimulationModel& model);
 
-  void reset();  // every order amplitude back to zero
+  void reset();  // every agent free, every joint released
 
   // One control period of `period_s`: reads each link's sensed force (N + 1 entries, body
-  // frames, [0] ignored) and the joint angles q (N + 1), updates every agent and writes the
-  // summed joint orders (rad) into orders (N + 1 entries, [0] untouched) and whether each joint
-  // receives an order into engaged (N + 1, [0] = 0). Allocates nothing.
+  // frames, [0] ignored) and the joint angles q (N + 1), runs the protocol and writes the
+  // joint orders (rad) into orders (N + 1 entries, [0] untouched) and whether each joint is
+  // driven into engaged (N + 1, [0] = 0). Allocates nothing.
   void update(const std::vector<Vec3>& sensed_force_local_N, const Eigen::Ref<const Eigen::VectorXd>& q,
               double period_s, Eigen::VectorXd& orders, std::vector<char>& engaged);
 
-  // Amplitude below which a relaxing agent drops its order, rad (0.1 degree: a tenth of the
-  // servo's steady error).
-  static constexpr double release_rad = 1.7453292519943295e-3;
-
   int links() const { return n_; }
-  // Order amplitude of agent i (1..N) on axis type 0 (x) or 1 (y), and the joints it commands
-  // (0 when it has none).
-  double amplitude(int agent, int type) const { return m_[static_cast<size_t>(2 * agent + type)]; }
-  int preceding_joint(int agent, int type) const { return p_[static_cast<size_t>(2 * agent + type)]; }
-  int next_joint(int agent, int type) const { return nx_[static_cast<size_t>(2 * agent + type)]; }
+  // The wall's torque about joint j (1..N) at the last update, N m (step 2).
+  double wall_moment_Nm(int joint) const { return moment_[static_cast<size_t>(joint)]; }
+  // The joint agent j sends its opposite order to (0 when none), and joint j's passive
+  // stiffness k_j, N m / rad.
+  int next_joint(int joint) const { return next_[static_cast<size_t>(joint)]; }
+  double stiffness_Nm_rad(int joint) const { return stiffness_[static_cast<size_t>(joint)]; }
 
  private:
   const SimulationModel* model_;
   int n_ = 0;
-  std::vector<double> m_;  // 2 (N + 1): order amplitude per agent and axis type
-  std::vector<int> p_, nx_;
+  std::vector<int> next_;          // N + 1: next joint of the same type within the agent
+  std::vector<double> stiffness_;  // N + 1: k_j
+  std::vector<double> moment_;     // N + 1: M_j
+  std::vector<double> hold_s_;     // N + 1: time left before joint j is released, s
 };
 
 }  // namespace endoproto::sim

@@ -92,7 +92,8 @@ SimulationModel model_from_design(const ChainDesign& design, std::string_view wh
   m.servo.kp_W_rad = design.controller.kp_W_per_rad;
   m.servo.ki_W_rad_s = design.controller.ki_W_per_rad_s;
   m.agents.threshold_N = design.controller.agents.threshold_N;
-  m.agents.gain_rad_per_N = design.controller.agents.gain_deg_per_N * kDeg;
+  m.agents.yield_gain = design.controller.agents.yield_gain;
+  m.agents.opposite_order_fraction = design.controller.agents.opposite_order_fraction;
   m.agents.links_per_agent = design.controller.agents.links_per_agent;
   m.controller = design.controller.type;
   m.insertion_speed_m_s = design.base.insertion_speed_mm_per_s * kMm;

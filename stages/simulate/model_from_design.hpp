@@ -44,19 +44,16 @@ struct ServoParams {
   double overheat_margin_C = 5.0;
 };
 
-// Multi-agent controller (stages/simulate/agents.hpp). threshold, gain and links per agent come
-// from the design; the two time constants are the model's own.
+// Multi-agent controller (stages/simulate/agents.hpp). Threshold, gains and links per agent
+// come from the design; the release time is the model's own.
 struct AgentParams {
   double threshold_N = 0.0;
-  double gain_rad_per_N = 0.0;
+  double yield_gain = 0.0;
+  double opposite_order_fraction = 0.0;
   int links_per_agent = 4;
-  // Time over which a steady interaction of 1 N adds gain_rad_per_N to an agent's order, s.
-  // Default 0.5: the SMA joints' response time (about 0.4 s), so the orders do not outrun the
-  // actuators that carry them out and the loop through the wall stays stable.
-  double integration_time_s = 0.5;
-  // Relaxation time constant of a free agent's orders, s. Default 1: the time an insertion at
-  // the default 5 mm/s takes to move a link by about its own length, so a bend is given back
-  // once the links have moved past it.
+  // Time a joint stays driven after the last contact sensed at or beyond it, s. Default 1: the
+  // time an insertion at the default 5 mm/s takes to move a link by about its own length, so a
+  // bend is given back once the links have moved past it.
   double relax_time_s = 1.0;
 };
 

@@ -105,7 +105,8 @@ ChainDesign unusual_design() {
   d.controller.kp_W_per_rad = 2.0;
   d.controller.ki_W_per_rad_s = 0.0;
   d.controller.agents.threshold_N = 0.05;
-  d.controller.agents.gain_deg_per_N = 20.0;
+  d.controller.agents.yield_gain = 2.5;
+  d.controller.agents.opposite_order_fraction = 0.5;
   d.controller.agents.links_per_agent = 2;
   d.base.insertion_speed_mm_per_s = -2.5;
   d.base.max_insertion_force_N = 0.5;
@@ -143,6 +144,9 @@ TEST(ChainDesign, MinimalDocumentTakesDocumentedDefaults) {
   EXPECT_EQ(d.contact.points_per_ring, 8);
   EXPECT_EQ(d.contact.rings_per_link, 3);
   EXPECT_EQ(d.controller.type, ControllerType::Follow);
+  EXPECT_EQ(d.controller.agents.threshold_N, 0.001);
+  EXPECT_EQ(d.controller.agents.yield_gain, 1.0);
+  EXPECT_EQ(d.controller.agents.opposite_order_fraction, 0.25);
   EXPECT_EQ(d.controller.agents.links_per_agent, 4);
   EXPECT_EQ(d.base.insertion_speed_mm_per_s, 5.0);
   // Axes alternate x, y, x from the base.
@@ -245,6 +249,10 @@ TEST(ChainDesign, ValidationMessagesNameFileAndJsonPath) {
        "contact.points_per_ring: 100 x 20 x 1000 links = 2000000 interaction points exceeds the limit of 1000000"},
       {[](json& j) { j["controller"]["agents"]["links_per_agent"] = 1; },
        "controller.agents.links_per_agent: must be in [2, 1000] (got 1)"},
+      {[](json& j) { j["controller"]["agents"]["opposite_order_fraction"] = 1.5; },
+       "controller.agents.opposite_order_fraction: must be in [0, 1] (got 1.5)"},
+      {[](json& j) { j["controller"]["agents"]["yield_gain"] = -1; },
+       "controller.agents.yield_gain: must be >= 0 (got -1)"},
       {[](json& j) { j["base"]["max_insertion_force_N"] = 0; }, "base.max_insertion_force_N: must be > 0 (got 0)"},
   };
   for (const Case& c : cases) EXPECT_EQ(parse_error_after(c.edit), "design.json: " + c.message);

@@ -8,18 +8,19 @@
 //            and still reaches the end
 // The measured figures are printed.
 //
-// The follow figures, on the aorta and on a tortuous phantom, are checked. The agents
-// comparisons are DISABLED_ (run them with --gtest_also_run_disabled_tests): they do not meet the
-// figures yet. Measured with the implicit integrator at 5e-4 s, 10 mm/s, on one core:
-//   aorta (12 links of 6 mm and 3 mm diameter, to 79.1 mm): passive peak 4.4 mN, mean 0.1 mN,
-//     penetration 0.006 mm; follow peak 24.6 mN, penetration 0.019 mm; agents the same as
-//     passive: in this wide aorta the passive chain touches with its head alone, below the
-//     sensors' 1 mN most of the time, so there is little for the agents to relieve.
+// Trajectory follow-up and multi-agent control pushing one design (links of 6 mm and 3 mm
+// diameter, every other value at its documented default) to the end of the aorta and of a
+// tortuous phantom, implicit integrator at 5e-4 s, 10 mm/s. Measured (one core, 2 to 6 s per
+// run on the helix):
 //   helix (35 links, to 217.5 mm): passive peak 63.8 mN, mean 27.3 mN; follow peak 31.7 mN,
-//     mean 10.2 mN, penetration 0.022 mm; agents peak 173 mN, mean 60.6 mN. Each agent relieves
-//     its own link (alone, agent 33 halves its link's mean force) by pushing its neighbours into
-//     the wall: in a bend every joint has to turn the same way, and the protocol's opposite
-//     order undoes the next agent's.
+//     mean 10.2 mN, penetration 0.022 mm; agents peak 40.0 mN, mean 13.2 mN (-37%, -52%).
+//   aorta (12 links, to 79.1 mm): passive peak 4.4 mN, mean 0.11 mN; follow peak 24.6 mN,
+//     penetration 0.019 mm; agents the same as passive.
+// The aorta's agents comparison is DISABLED_ (run it with --gtest_also_run_disabled_tests): in
+// this wide aorta the passive chain touches with its head alone, once, sliding along the wall
+// for 2.8 s with its peak 0.16 s in, before any SMA joint can answer (its response time is
+// about 0.4 s), and at forces that the joints' springs barely notice. A larger yield gain only
+// adds a swing into the opposite wall (yield gain 2: peak 23 mN).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -93,9 +94,6 @@ std::string make_duct(const std::string& volume, const std::string& devoxelise_a
 ChainDesign chain_design(int links) {
   ChainDesign d;
   d.links.lengths_mm.assign(static_cast<size_t>(links), 6.0);
-  // Sensors ten times finer than the default 10 mN: the passive chain's mean contact force in
-  // these ducts is about 20 mN, spread over several links.
-  d.controller.agents.threshold_N = 0.001;
   return d;
 }
 
@@ -139,6 +137,7 @@ struct Runs {
   Figures passive, follow, agents;
 };
 
+// The follow run, or the passive and agents runs.
 Runs push_all(const char* name, const Duct& duct, double speed_mm_s, bool with_agents) {
   const DuctPath path = farthest_path(duct.centreline);
   const double longest = path.arc_mm.back();
@@ -149,9 +148,11 @@ Runs push_all(const char* name, const Duct& duct, double speed_mm_s, bool with_a
   std::printf("[%s] longest path %.1f mm, %d links of 6 mm, pushed to %.1f mm at %.0f mm/s\n", name, longest, links,
               depth, speed_mm_s);
   Runs r;
-  r.follow = push(duct, design, ControllerType::Follow, depth, speed_mm_s);
-  print(name, "follow", r.follow);
-  if (!with_agents) return r;
+  if (!with_agents) {
+    r.follow = push(duct, design, ControllerType::Follow, depth, speed_mm_s);
+    print(name, "follow", r.follow);
+    return r;
+  }
   r.passive = push(duct, design, ControllerType::Passive, depth, speed_mm_s);
   print(name, "passive", r.passive);
   r.agents = push(duct, design, ControllerType::Agents, depth, speed_mm_s);
@@ -231,7 +232,7 @@ TEST(Control, TortuousPhantomFollowReachesTheEndOffTheWall) {
   check_follow(push_all("helix", duct, 10.0, false));
 }
 
-TEST(Control, DISABLED_TortuousPhantomAgentsRelieveTheWall) {
+TEST(Control, TortuousPhantomAgentsRelieveTheWall) {
   for (const char* p : {"endoproto-phantom", "endoproto-devoxelise", "endoproto-centreline"})
     if (!have(p)) GTEST_SKIP() << p << " is not built";
   const Scratch dir("helix-agents");

@@ -91,7 +91,8 @@ TEST(ModelFromDesign, ContactAndControllerUnitsConvertToSi) {
   EXPECT_NEAR(kv.contact.friction_regularisation_m_s, 1e-3, 1e-18);  // 1 mm/s
   EXPECT_EQ(kv.rings_per_link, 3);
   EXPECT_EQ(kv.points_per_ring, 8);
-  EXPECT_NEAR(kv.agents.gain_rad_per_N, 50.0 * std::numbers::pi / 180.0, 1e-12);
+  EXPECT_EQ(kv.agents.yield_gain, 1.0);
+  EXPECT_EQ(kv.agents.opposite_order_fraction, 0.25);
   EXPECT_NEAR(kv.insertion_speed_m_s, 5e-3, 1e-15);
 
   d.contact.model = ContactModel::HuntCrossley;
