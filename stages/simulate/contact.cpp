@@ -28,7 +28,7 @@ std::vector<InteractionPoint> make_interaction_points(const ChainModel& model, i
 
 namespace {
 
-// Distance of world point p from the entry axis, and the offset vector (m).
+// Offset of world point p from the entry axis, normal to it (m).
 Vec3 radial_offset(const Vec3& p, const ContactParams& params) {
   const Vec3 e = p - params.entry_point_m;
   return e - e.dot(params.entry_direction) * params.entry_direction;
