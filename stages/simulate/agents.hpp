@@ -37,6 +37,8 @@
 //      senses more than threshold_N, or did within relax_time_s, or it receives an opposite
 //      order; otherwise it is left to its springs as under the passive controller, so the
 //      agents stiffen nothing where nothing touches. Orders are clamped to the joint's stop.
+//      A run in a duct (duct_run.hpp) also leaves undriven the joints still in the introducer,
+//      which holds them straight: the drive's position says which they are.
 // The wall's moment about joint j takes in every contact beyond it (step 1's chain of messages),
 // not only the agent's own links: a contact at the head bends the whole chain behind it, and a
 // joint that yields to its own links' forces alone pushes the others into the wall.

@@ -135,6 +135,12 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
       // The sensors read the contact of the last step (none before the first one).
       agents_controller.update(sim.contact().body_normal_force_local_N, sim.q(),
                                static_cast<double>(control_every) * dt, orders, engaged);
+      // A joint still in the introducer is not driven: the tube holds it straight, and heating
+      // its springs would only spend energy (and release it as a kick when the joint comes out).
+      const ChainData& d = sim.data();
+      const ContactParams& cp = sim.model().contact;
+      for (int b = 1; b <= N; ++b)
+        if ((d.world_p[b] - cp.entry_point_m).dot(cp.entry_direction) < 0.0) engaged[static_cast<size_t>(b)] = 0;
       sim.set_joint_orders(orders, engaged);
     }
     sim.step();

@@ -65,8 +65,9 @@ struct DuctRunOptions {
   std::optional<double> depth_mm;  // stop once the insertion reaches it
   double sample_period_s = 0.01;
   // Passive (no power), Follow (orders from follow_orders on the farthest path) or Agents (orders
-  // from AgentsController on the links' sensed contact forces, no knowledge of the duct); orders
-  // are refreshed every control_period_s and go through the joint servos.
+  // from AgentsController on the links' sensed contact forces, no knowledge of the duct; the
+  // joints still in the introducer are left undriven); orders are refreshed every
+  // control_period_s and go through the joint servos.
   ControllerType controller = ControllerType::Passive;
   double control_period_s = 0.005;
 };
