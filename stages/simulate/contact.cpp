@@ -38,7 +38,7 @@ void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& gri
                      const InteractionPoint& ip, const ContactParams& params, ContactSummary& s) {
   const Mat3& R = data.world_R[ip.body];
   const Vec3 p_world = data.world_p[ip.body] + R * ip.local_m;
-  const bool introducer = (p_world - params.entry_point_m).dot(params.entry_direction) < 0.0;
+  const bool introducer = past_entry_m(params, p_world) < 0.0;
   Vec3 n_out;  // out of the lumen (or the bore), into the wall
   double delta;
   if (introducer) {
@@ -145,15 +145,14 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
   // reaches behind the entry plane, it is clear of the introducer's bore when both ends are:
   // the distance from the axis is convex along a segment.
   const double bore = params.introducer_radius_m;
-  auto behind = [&](const Vec3& p) { return (p - params.entry_point_m).dot(params.entry_direction); };
   auto bore_clear = [&](const Vec3& a, const Vec3& b, double rho) {
-    if (std::min(behind(a), behind(b)) >= rho) return true;
+    if (std::min(past_entry_m(params, a), past_entry_m(params, b)) >= rho) return true;
     return radial_offset(a, params).norm() + rho < bore && radial_offset(b, params).norm() + rho < bore;
   };
   // True when the sphere (centre c, radius rho, metres) is wholly behind the entry plane, or
   // proved inside the lumen by one sample or by the cache (slot k).
   auto grid_clear = [&](const Vec3& c, double rho, std::size_t k) {
-    if (behind(c) < -rho) return true;
+    if (past_entry_m(params, c) < -rho) return true;
     if (cache) {
       if (cache->slack_m[k] > 0.0 && (c - cache->centre_m[k]).norm() < cache->slack_m[k]) return true;
     }

@@ -52,6 +52,12 @@ struct ContactParams {
   double introducer_radius_m = std::numeric_limits<double>::infinity();
 };
 
+// Signed distance of a world point (m) past the entry plane along the insertion direction:
+// negative in the introducer.
+inline double past_entry_m(const ContactParams& params, const Vec3& world_m) {
+  return (world_m - params.entry_point_m).dot(params.entry_direction);
+}
+
 struct InteractionPoint {
   int body;     // 1..N
   Vec3 local_m; // position in the body frame

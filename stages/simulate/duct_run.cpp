@@ -140,7 +140,7 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
       const ChainData& d = sim.data();
       const ContactParams& cp = sim.model().contact;
       for (int b = 1; b <= N; ++b)
-        if ((d.world_p[b] - cp.entry_point_m).dot(cp.entry_direction) < 0.0) engaged[static_cast<size_t>(b)] = 0;
+        if (past_entry_m(cp, d.world_p[b]) < 0.0) engaged[static_cast<size_t>(b)] = 0;
       sim.set_joint_orders(orders, engaged);
     }
     sim.step();

@@ -320,18 +320,17 @@ void Simulation::step() {
                   kinetic_energy_, ke_limit, options_.max_speed_m_s);
     throw SimulationError(time_, worst, buf);
   }
-  if (options_.grid && contact_.max_penetration_m > model_.chain.link_radius_m) {
+  // The duct's wall and the introducer's: a point deeper than the link radius has gone through.
+  auto check_depth = [&](double depth_m, int body, const char* format) {
+    if (!(options_.grid && depth_m > model_.chain.link_radius_m)) return;
     char buf[128];
-    std::snprintf(buf, sizeof buf, "penetration %.3f mm deeper than the link radius %.3f mm",
-                  contact_.max_penetration_m * 1e3, model_.chain.link_radius_m * 1e3);
-    throw SimulationError(time_, contact_.max_penetration_body, buf);
-  }
-  if (options_.grid && contact_.introducer_max_penetration_m > model_.chain.link_radius_m) {
-    char buf[128];
-    std::snprintf(buf, sizeof buf, "pressed %.3f mm into the introducer's wall, deeper than the link radius %.3f mm",
-                  contact_.introducer_max_penetration_m * 1e3, model_.chain.link_radius_m * 1e3);
-    throw SimulationError(time_, contact_.introducer_max_penetration_body, buf);
-  }
+    std::snprintf(buf, sizeof buf, format, depth_m * 1e3, model_.chain.link_radius_m * 1e3);
+    throw SimulationError(time_, body, buf);
+  };
+  check_depth(contact_.max_penetration_m, contact_.max_penetration_body,
+              "penetration %.3f mm deeper than the link radius %.3f mm");
+  check_depth(contact_.introducer_max_penetration_m, contact_.introducer_max_penetration_body,
+              "pressed %.3f mm into the introducer's wall, deeper than the link radius %.3f mm");
 
   if (self_contact_.max_overlap_m > model_.chain.link_radius_m) {
     char buf[160];

@@ -228,17 +228,24 @@ TEST(Contact, IntroducerBoreHoldsThePointsBehindTheEntryPlane) {
   params.entry_direction = Vec3::UnitZ();
   params.introducer_radius_m = 0.00175;
   const auto pts = make_interaction_points(m, 3, 8);
-  const Eigen::VectorXd q = Eigen::VectorXd::Zero(2), qd = Eigen::VectorXd::Zero(2);
+  // The contact of the chain at rest with q = 0, as it stands.
+  struct Contact {
+    ChainData d;
+    ContactSummary s;
+  };
+  auto contact = [&] {
+    Contact c{ChainData(m), {}};
+    forward_kinematics(m, c.d, Eigen::VectorXd::Zero(2), Eigen::VectorXd::Zero(2));
+    accumulate_contact_forces(m, c.d, grid, pts, params, c.s);
+    return c;
+  };
 
   // Centred: nothing touches, and the broad phase proves it without a grid sample.
   {
-    ChainData d(m);
-    forward_kinematics(m, d, q, qd);
-    ContactSummary s;
-    accumulate_contact_forces(m, d, grid, pts, params, s);
-    EXPECT_EQ(s.introducer_normal_force_N, 0.0);
-    EXPECT_EQ(s.grid_samples, 0);
-    EXPECT_EQ(d.f_ext[1].norm(), 0.0);
+    const Contact c = contact();
+    EXPECT_EQ(c.s.introducer_normal_force_N, 0.0);
+    EXPECT_EQ(c.s.grid_samples, 0);
+    EXPECT_EQ(c.d.f_ext[1].norm(), 0.0);
   }
 
   m.base_position_m = Vec3(0.0005, 0, 0);
@@ -254,10 +261,9 @@ TEST(Contact, IntroducerBoreHoldsThePointsBehindTheEntryPlane) {
   ASSERT_GT(expected_N, 0.0);
   for (bool broad : {true, false}) {
     params.broad_phase = broad;
-    ChainData d(m);
-    forward_kinematics(m, d, q, qd);
-    ContactSummary s;
-    accumulate_contact_forces(m, d, grid, pts, params, s);
+    const Contact c = contact();
+    const ContactSummary& s = c.s;
+    const ChainData& d = c.d;
     // The wall's figures (what the patient feels, what the sensors read) stay at zero.
     EXPECT_EQ(s.total_normal_force_N, 0.0);
     EXPECT_EQ(s.active_points, 0);
@@ -274,10 +280,7 @@ TEST(Contact, IntroducerBoreHoldsThePointsBehindTheEntryPlane) {
   // Half past the entry plane (z 15..25 mm): the rings beyond it sample the grid instead.
   m.base_position_m = Vec3(0.0005, 0, 0.015);
   params.broad_phase = false;
-  ChainData d(m);
-  forward_kinematics(m, d, q, qd);
-  ContactSummary s;
-  accumulate_contact_forces(m, d, grid, pts, params, s);
+  const ContactSummary s = contact().s;
   EXPECT_GT(s.grid_samples, 0);
   EXPECT_GT(s.introducer_normal_force_N, 0.0);
   EXPECT_LT(s.introducer_normal_force_N, expected_N);
