@@ -182,11 +182,12 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
         }
       }
       std::size_t end = i;
-      double rho = 0.0;
+      double rho2 = 0.0;
       while (end < n && points[end].body == body && points[end].local_m.z() == first.local_m.z()) {
-        rho = std::max(rho, points[end].local_m.head<2>().norm());
+        rho2 = std::max(rho2, points[end].local_m.head<2>().squaredNorm());
         ++end;
       }
+      const double rho = std::sqrt(rho2);
       const Vec3 c = data.world_p[body] + R.col(2) * first.local_m.z();
       if (end - i > 1 && bore_clear(c, c, rho) && grid_clear(c, rho, i)) {
         i = end;

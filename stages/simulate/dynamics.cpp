@@ -4,6 +4,16 @@
 
 namespace endoproto::sim {
 
+// M -= a u u^T, by columns (Eigen's product expression here went out of line, at twice the cost).
+static void subtract_scaled_outer(Mat6& M, const Vec6& u_in, double a) {
+  const Vec6 u = u_in;  // a local copy: M cannot alias it
+  double* m = M.data();
+  for (int j = 0; j < 6; ++j) {
+    const double uj = a * u[j];
+    for (int i = 0; i < 6; ++i) m[6 * j + i] -= u[i] * uj;
+  }
+}
+
 static Vec6 unit_axis(int k, double value) {
   Vec6 s = Vec6::Zero();
   s[k] = value;
@@ -15,24 +25,26 @@ void forward_kinematics(const ChainModel& model, ChainData& data, const Eigen::V
   const int nb = model.dofs();
   for (int b = 0; b < nb; ++b) {
     Transform& X = data.X_parent[b];
-    Mat3 R_parent_body;  // body orientation in the parent frame
-    if (b == 0) {
-      R_parent_body.setIdentity();
-      X.r = Vec3(0, 0, q[0]);
-    } else {
-      const double cq = std::cos(q[b]), sq = std::sin(q[b]);
-      if (model.axis[b] == JointAxis::X)
-        R_parent_body << 1, 0, 0, 0, cq, -sq, 0, sq, cq;
-      else
-        R_parent_body << cq, 0, sq, 0, 1, 0, -sq, 0, cq;
-      X.r = Vec3(0, 0, model.length_m[b - 1]);
-    }
-    X.E = R_parent_body.transpose();
-
     const Mat3& R_world_parent = b == 0 ? model.base_rotation : data.world_R[b - 1];
     const Vec3& p_world_parent = b == 0 ? model.base_position_m : data.world_p[b - 1];
-    data.world_R[b] = R_world_parent * R_parent_body;
-    data.world_p[b] = p_world_parent + R_world_parent * X.r;
+    Mat3& R = data.world_R[b];
+    if (b == 0) {
+      X = Transform();
+      X.r = Vec3(0, 0, q[0]);
+      R = R_world_parent;
+      data.world_p[b] = p_world_parent + q[0] * R_world_parent.col(2);
+    } else {
+      const double cq = std::cos(q[b]), sq = std::sin(q[b]);
+      const double L = model.length_m[b - 1];
+      const bool about_x = model.axis[b] == JointAxis::X;
+      X = Transform::pin(about_x, cq, sq, L);
+      // R_world_parent times the pin's rotation: two columns turn, one stays.
+      const int p = about_x ? 1 : 2, r = about_x ? 2 : 0, keep = about_x ? 0 : 1;
+      R.col(keep) = R_world_parent.col(keep);
+      R.col(p) = cq * R_world_parent.col(p) + sq * R_world_parent.col(r);
+      R.col(r) = cq * R_world_parent.col(r) - sq * R_world_parent.col(p);
+      data.world_p[b] = p_world_parent + L * R_world_parent.col(2);
+    }
 
     const Vec6 vJ = unit_axis(joint_axis_index(model, b), qd[b]);
     if (b == 0) {
@@ -67,9 +79,11 @@ void aba(const ChainModel& model, ChainData& data, const Eigen::VectorXd& q,
     data.D[b] = data.U[b][k] + (armature ? armature[b] : 0.0);
     data.u[b] = tau[b] - data.pA[b][k];
     if (b > 0) {
-      const Mat6 Ia = data.IA[b] - data.U[b] * data.U[b].transpose() / data.D[b];
+      // IA[b] becomes Ia in place: the forward pass reads IA of the carriage only.
+      Mat6& Ia = data.IA[b];
+      subtract_scaled_outer(Ia, data.U[b], 1.0 / data.D[b]);
       const Vec6 pa = data.pA[b] + Ia * data.c[b] + data.U[b] * (data.u[b] / data.D[b]);
-      data.IA[b - 1] += data.X_parent[b].inertia_to_parent(Ia);
+      data.X_parent[b].add_inertia_to_parent(Ia, data.IA[b - 1]);
       data.pA[b - 1] += data.X_parent[b].inverse_force(pa);
     }
   }
@@ -108,9 +122,10 @@ double solve_joint_space(const ChainModel& model, ChainData& data, const std::ve
     data.D[b] = data.U[b][k] + (armature ? armature[b] : 0.0);
     data.u[b] = r[b] - data.pA[b][k];
     if (b > 0) {
-      const Mat6 Ia = data.IA[b] - data.U[b] * data.U[b].transpose() / data.D[b];
+      Mat6& Ia = data.IA[b];  // in place, as in aba
+      subtract_scaled_outer(Ia, data.U[b], 1.0 / data.D[b]);
       const Vec6 pa = data.pA[b] + data.U[b] * (data.u[b] / data.D[b]);
-      data.IA[b - 1] += data.X_parent[b].inertia_to_parent(Ia);
+      data.X_parent[b].add_inertia_to_parent(Ia, data.IA[b - 1]);
       data.pA[b - 1] += data.X_parent[b].inverse_force(pa);
     }
   }
@@ -165,7 +180,7 @@ void joint_space_matrix(const ChainModel& model, ChainData& data, const std::vec
                         Eigen::MatrixXd& H) {
   const int nb = model.dofs();
   for (int b = 0; b < nb; ++b) data.Ic[b] = B[b];
-  for (int b = nb - 1; b > 0; --b) data.Ic[b - 1] += data.X_parent[b].inertia_to_parent(data.Ic[b]);
+  for (int b = nb - 1; b > 0; --b) data.X_parent[b].add_inertia_to_parent(data.Ic[b], data.Ic[b - 1]);
   for (int i = 0; i < nb; ++i) {
     // F = Ic_i S_i, carried down the chain to every ancestor j: H(i, j) = S_j^T F.
     Vec6 F = data.Ic[i].col(joint_axis_index(model, i));

@@ -116,7 +116,15 @@ void SelfCollision::accumulate(const ChainModel& model, ChainData& data, SelfCol
     for (int j = i + 2; j <= m.n; ++j) {
       if (m.excluded[static_cast<size_t>(i) * side + static_cast<size_t>(j)]) continue;
       const double reach = hi + 0.5 * m.length[j] + r;
-      if ((m.centre[static_cast<size_t>(j)] - ci).squaredNorm() >= reach * reach) continue;
+      const double gap2 = (m.centre[static_cast<size_t>(j)] - ci).squaredNorm();
+      if (gap2 >= reach * reach) {
+        // From link j to j + 1 the centre moves by at most (L_j + L_{j+1}) / 2 and the reach
+        // grows by (L_{j+1} - L_j) / 2: the spheres' slack falls by at most L_{j+1}. The links
+        // it cannot bring into reach are skipped unseen: a few tests per link instead of N.
+        double slack = std::sqrt(gap2) - reach;
+        while (j < m.n && slack > m.length[j + 1]) slack -= m.length[++j];
+        continue;
+      }
       ++s.narrow_phase_pairs;
       Vec3 pi, pj;
       const double d = m.distance(data, i, j, pi, pj);

@@ -8,7 +8,9 @@
 // not used against the duct's mesh). Pairs checked: links i < j with j - i >= 2 (neighbours
 // share a joint and touch by construction) whose capsules are apart in the straight chain
 // (links shorter than their diameter would always touch their second neighbour), and only
-// when their bounding spheres (centre at L/2, radius L/2 + r) meet.
+// when their bounding spheres (centre at L/2, radius L/2 + r) meet; after a pair (i, j) whose
+// spheres are apart by a slack s, the links j + 1, ... that lie within s of link j along the
+// chain cannot meet link i's sphere either and are skipped untested.
 // An overlap delta = -distance > 0 gives the penalty law of the wall, linear:
 //   f = max(0, k delta + c delta_dot),   delta_dot the approach speed along n,
 // with n the unit vector from link i's closest axis point to link j's; link j is pushed along

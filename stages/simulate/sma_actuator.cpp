@@ -88,6 +88,9 @@ double sma_martensite_slope(const SmaSpringParams& p, const SmaPhaseState& s, do
 double sma_temperature_rate(const SmaSpringParams& p, const SmaPhaseState& s, double T,
                             double power_W) {
   const double P = std::clamp(power_W, 0.0, p.max_power_W);
+  // An unpowered wire at ambient stays there (the general form gives the same 0): the passive
+  // chain's springs, every step.
+  if (P == 0.0 && T == p.ambient_C) return 0.0;
   const double m = p.wire_mass_kg();
   const double C = m * (p.specific_heat_J_kgK - p.latent_heat_J_kg * sma_martensite_slope(p, s, T));
   return (P - p.convective_conductance_W_K() * (T - p.ambient_C)) / C;

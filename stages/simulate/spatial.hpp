@@ -24,6 +24,26 @@ inline Mat3 skew(const Vec3& v) {
 struct Transform {
   Mat3 E = Mat3::Identity();
   Vec3 r = Vec3::Zero();
+  // A pin joint's transform, as pin() makes it: B rotated by an angle (cosine c, sine s) about
+  // A's x or y axis, at r = (0, 0, L). inertia_to_parent then works on the two rotated axes and
+  // the one offset only; General is any E and r.
+  enum class Kind : unsigned char { General, PinX, PinY };
+  Kind kind = Kind::General;
+  double c = 1.0, s = 0.0, L = 0.0;
+
+  static Transform pin(bool about_x, double c, double s, double L) {
+    Transform X;
+    X.kind = about_x ? Kind::PinX : Kind::PinY;
+    X.c = c;
+    X.s = s;
+    X.L = L;
+    // E = R^T, R the body's orientation in the parent: Rx = [1 0 0; 0 c -s; 0 s c],
+    // Ry = [c 0 s; 0 1 0; -s 0 c].
+    if (about_x) X.E << 1, 0, 0, 0, c, s, 0, -s, c;
+    else X.E << c, 0, -s, 0, 1, 0, s, 0, c;
+    X.r = Vec3(0, 0, L);
+    return X;
+  }
 
   Vec6 apply_motion(const Vec6& m) const {  // A -> B
     Vec6 out;
@@ -61,12 +81,23 @@ struct Transform {
     X.bottomLeftCorner<3, 3>() = -E * skew(r);
     return X;
   }
+  // I_A += X^T I_B X (inertia_to_parent below), without the temporary.
+  void add_inertia_to_parent(const Mat6& I_B, Mat6& I_A) const {
+    if (kind == Kind::PinX) add_pin_inertia<1>(I_B, I_A);
+    else if (kind == Kind::PinY) add_pin_inertia<0>(I_B, I_A);
+    else I_A += inertia_to_parent(I_B);
+  }
   // I_A = X^T I_B X: a spatial inertia (or articulated inertia) expressed in B, moved to A.
   // I_B must be symmetric. By 3x3 blocks, I_B = [P Q; Q^T S] rotated into A's axes
   // (P' = E^T P E, ...) and shifted by r (rx = [r]x):
   //   I_A = [P' - Q' rx + rx Q'^T - rx S' rx,  Q' + rx S';  (Q' + rx S')^T,  S'],
   // a tenth of the flops of the two 6x6 products.
   Mat6 inertia_to_parent(const Mat6& I_B) const {
+    if (kind != Kind::General) {
+      Mat6 out = Mat6::Zero();
+      add_inertia_to_parent(I_B, out);
+      return out;
+    }
     const Mat3 Et = E.transpose();
     const Mat3 P = Et * I_B.topLeftCorner<3, 3>() * E;
     const Mat3 Q = Et * I_B.topRightCorner<3, 3>() * E;
@@ -80,6 +111,66 @@ struct Transform {
     out.bottomLeftCorner<3, 3>() = Q_A.transpose();
     out.bottomRightCorner<3, 3>() = S;
     return out;
+  }
+
+ private:
+  // The same formula for a pin: M' = R M R^T touches the rows and columns of the two axes the
+  // rotation turns (a plane rotation each), and rx = [(0, 0, L)]x has two entries, so the shift
+  // terms are a few rows and columns scaled by L. Plain arrays with the axes known at compile
+  // time: a fifth of the general form's instructions.
+  template <int p>
+  void add_pin_inertia(const Mat6& I_B, Mat6& I_A) const {
+    // Rotation in the plane of axes (p, 2): row p <- c row p - t row 2, row 2 <- t row p +
+    // c row 2, the same on the columns; t = s about x (axes 1, 2), -s about y (axes 0, 2).
+    constexpr int q = 2;
+    const double t = p == 1 ? s : -s;
+    double P[3][3], Q[3][3], S[3][3];
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) {
+        P[i][j] = I_B(i, j);
+        Q[i][j] = I_B(i, 3 + j);
+        S[i][j] = I_B(3 + i, 3 + j);
+      }
+    auto rotate = [&](double (&M)[3][3]) {
+      for (int j = 0; j < 3; ++j) {
+        const double a = M[p][j], b = M[q][j];
+        M[p][j] = c * a - t * b;
+        M[q][j] = t * a + c * b;
+      }
+      for (int i = 0; i < 3; ++i) {
+        const double a = M[i][p], b = M[i][q];
+        M[i][p] = c * a - t * b;
+        M[i][q] = t * a + c * b;
+      }
+    };
+    rotate(P);
+    rotate(Q);
+    rotate(S);
+    // Q + rx S: rows (Q_0 - L S_1, Q_1 + L S_0, Q_2). Q rx: columns (L Q_1, -L Q_0, 0).
+    // rx S rx = L^2 [-S11 S10 0; S01 -S00 0; 0 0 0].
+    double QA[3][3], QR[3][3];
+    for (int j = 0; j < 3; ++j) {
+      QA[0][j] = Q[0][j] - L * S[1][j];
+      QA[1][j] = Q[1][j] + L * S[0][j];
+      QA[2][j] = Q[2][j];
+    }
+    for (int i = 0; i < 3; ++i) {
+      QR[i][0] = L * Q[i][1];
+      QR[i][1] = -L * Q[i][0];
+      QR[i][2] = 0.0;
+    }
+    const double L2 = L * L;
+    P[0][0] += L2 * S[1][1];
+    P[0][1] -= L2 * S[1][0];
+    P[1][0] -= L2 * S[0][1];
+    P[1][1] += L2 * S[0][0];
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) {
+        I_A(i, j) += P[i][j] - QR[i][j] - QR[j][i];
+        I_A(i, 3 + j) += QA[i][j];
+        I_A(3 + j, i) += QA[i][j];
+        I_A(3 + i, 3 + j) += S[i][j];
+      }
   }
 };
 

@@ -287,3 +287,31 @@ TEST(Spatial, InertiaToParentIsTheCongruenceByTheMotionTransform) {
   const Mat6 expected = M.transpose() * I * M;
   EXPECT_LE((X.inertia_to_parent(I) - expected).norm(), 1e-12 * expected.norm());
 }
+
+TEST(Spatial, PinTransformsAgreeWithTheGeneralForm) {
+  // A pin's transform (rotation about the parent's x or y axis, offset along its z) against the
+  // same E and r taken as a general transform: the matrix, inertia_to_parent and the vector
+  // maps, over random angles and random symmetric matrices. 1e-13 relative: a few products in
+  // another order.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> angle(-3.0, 3.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    for (const bool about_x : {true, false}) {
+      const double q = angle(rng), L = 0.002 + 0.001 * trial;
+      const Transform pin = Transform::pin(about_x, std::cos(q), std::sin(q), L);
+      const Vec3 axis = about_x ? Vec3::UnitX() : Vec3::UnitY();
+      Transform general;
+      general.E = Eigen::AngleAxisd(q, axis).toRotationMatrix().transpose();
+      general.r = Vec3(0, 0, L);
+      EXPECT_LE((pin.E - general.E).norm(), 1e-15);
+      Mat6 G;
+      for (int k = 0; k < 36; ++k) G(k % 6, k / 6) = random_vector(rng, 1, 1.0)[0];
+      const Mat6 I = G * G.transpose() + spatial_inertia(0.01, Vec3(0.001, 0.002, 0.003), Mat3::Identity() * 1e-6);
+      const Mat6 expected = general.inertia_to_parent(I);
+      EXPECT_LE((pin.inertia_to_parent(I) - expected).norm(), 1e-13 * expected.norm()) << "trial " << trial;
+      const Vec6 m = G.col(0), f = G.col(1);
+      EXPECT_LE((pin.apply_motion(m) - general.apply_motion(m)).norm(), 1e-14 * m.norm());
+      EXPECT_LE((pin.inverse_force(f) - general.inverse_force(f)).norm(), 1e-14 * f.norm());
+    }
+  }
+}

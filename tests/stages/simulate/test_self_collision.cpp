@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <numbers>
+#include <random>
 
 #include "stages/simulate/dynamics.hpp"
 #include "stages/simulate/self_collision.hpp"
@@ -196,4 +197,52 @@ TEST(SelfCollision, StepWithLinksInContactAllocatesNothing) {
   for (int k = 0; k < 200; ++k) sim.step();
   EXPECT_EQ(allocation_count() - before, 0);
   EXPECT_GT(sim.self_contact().narrow_phase_pairs, 0);
+}
+
+TEST(SelfCollision, PairsLeftOutAreApartOnRandomFoldedChains) {
+  // Thirty 6 mm links, alternating axes, random joint angles up to 150 degrees (stops opened):
+  // chains folded onto themselves. The pair forces against every checked pair's analytic
+  // capsule distance (k times the overlap, at rest): the bounding-sphere test and the links it
+  // skips by the chain's length bound leave no overlapping pair out, while passing far fewer
+  // pairs to FCL than there are. Tolerance 1e-9 relative on the total force: FCL against the
+  // analytic distance, 1e-9 mm.
+  ChainDesign des;
+  des.links.lengths_mm.assign(30, 6.0);
+  des.joints.limit_deg = 180.0;
+  const SimulationModel m = model_from_design(des);
+  const SelfCollision sc(m.chain, m.self_collision);
+  ChainData d(m.chain);
+  const int N = m.chain.n_links;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> angle(-150.0 * kDeg, 150.0 * kDeg);
+  long narrow = 0, checked = 0, overlapping = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    Eigen::VectorXd q(N + 1), qd = Eigen::VectorXd::Zero(N + 1);
+    q[0] = 0.0;
+    for (int j = 1; j <= N; ++j) q[j] = angle(rng);
+    forward_kinematics(m.chain, d, q, qd);
+    for (auto& f : d.f_ext) f.setZero();
+    SelfCollisionSummary s;
+    sc.accumulate(m.chain, d, s);
+    int count = 0;
+    double total = 0.0;
+    for (int i = 1; i <= N; ++i)
+      for (int j = i + 2; j <= N; ++j) {
+        if (!sc.checks_pair(i, j)) continue;
+        ++checked;
+        const double a = analytic_link_distance(m.chain, d, i, j);
+        if (a < 0.0) {
+          ++count;
+          total += m.self_collision.stiffness_N_m * -a;
+        }
+      }
+    EXPECT_EQ(s.active_pairs, count) << "trial " << trial;
+    EXPECT_NEAR(s.total_force_N, total, 1e-9 * std::max(total, 1e-6)) << "trial " << trial;
+    narrow += s.narrow_phase_pairs;
+    overlapping += count;
+  }
+  std::printf("random folded chains: %ld overlapping pairs, %ld pairs to FCL of %ld checked\n", overlapping,
+              narrow, checked);
+  EXPECT_GT(overlapping, 100);
+  EXPECT_LT(narrow, checked / 4);
 }
