@@ -620,12 +620,14 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
     cover({root.voxel});
     for (const EndRecord& t : out.targets) cover(backtrack(out.paths, t.end.voxel));
     const std::int32_t component = comps.label[root.voxel];
-    std::vector<std::int32_t> order;
+    // Farthest first, ties by voxel index; the keys sit beside the indices (an indirect
+    // comparison loads two costs from all over the lumen for each of its n log n calls).
+    std::vector<std::pair<double, std::int32_t>> keyed;
     for (std::int32_t v = 0; v < lumen.count(); ++v)
-      if (comps.label[v] == component && std::isfinite(out.geodesic.cost[v])) order.push_back(v);
-    std::sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) {
-      return out.geodesic.cost[a] > out.geodesic.cost[b] || (out.geodesic.cost[a] == out.geodesic.cost[b] && a < b);
-    });
+      if (comps.label[v] == component && std::isfinite(out.geodesic.cost[v])) keyed.emplace_back(-out.geodesic.cost[v], v);
+    std::sort(keyed.begin(), keyed.end());
+    std::vector<std::int32_t> order(keyed.size());
+    for (std::size_t k = 0; k < keyed.size(); ++k) order[k] = keyed[k].second;
     constexpr int kMaxTips = 4096;
     int tips = 0;
     for (const std::int32_t v : order) {

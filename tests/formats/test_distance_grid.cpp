@@ -342,6 +342,29 @@ TEST(DistanceGrid, NonFinitePointGivesNaN) {
   EXPECT_TRUE(std::isnan(grid.distance(Eigen::Vector3d(INFINITY, 0.0, 0.0), GridInterpolation::CatmullRom)));
 }
 
+TEST(DistanceGrid, ValidationNamesTheFirstNonFiniteVoxelOfALargeGrid) {
+  // 40 x 30 x 20 voxels: the scan goes by blocks of 4096; the first offender in voxel order is
+  // named, whichever block it falls in and whatever comes after it.
+  ImageGeometry g;
+  g.size = {40, 30, 20};
+  DistanceGrid grid = linear_grid(g);
+  validate_distance_grid(grid, "big.mha");
+  auto message = [&]() -> std::string {
+    try {
+      validate_distance_grid(grid, "big.mha");
+    } catch (const FormatError& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  grid.distance_mm[static_cast<size_t>(g.linear_index(39, 29, 19))] = INFINITY;  // the last voxel
+  EXPECT_EQ(message(), "big.mha: voxels: +inf at (39, 29, 19)");
+  grid.distance_mm[static_cast<size_t>(g.linear_index(5, 13, 11))] = -std::nanf("");  // block 3
+  EXPECT_EQ(message(), "big.mha: voxels: NaN at (5, 13, 11)");
+  grid.distance_mm[static_cast<size_t>(g.linear_index(7, 13, 11))] = -INFINITY;  // same block, later
+  EXPECT_EQ(message(), "big.mha: voxels: NaN at (5, 13, 11)");
+}
+
 TEST(DistanceGrid, ValidationNamesTheFieldAndTheVoxel) {
   ImageGeometry g;
   g.size = {20, 10, 9};
