@@ -39,10 +39,10 @@ void forward_kinematics(const ChainModel& model, ChainData& data, const Eigen::V
       const bool about_x = model.axis[b] == JointAxis::X;
       X = Transform::pin(about_x, cq, sq, L);
       // R_world_parent times the pin's rotation: two columns turn, one stays.
-      const int p = about_x ? 1 : 2, r = about_x ? 2 : 0, keep = about_x ? 0 : 1;
-      R.col(keep) = R_world_parent.col(keep);
-      R.col(p) = cq * R_world_parent.col(p) + sq * R_world_parent.col(r);
-      R.col(r) = cq * R_world_parent.col(r) - sq * R_world_parent.col(p);
+      const int turn_a = about_x ? 1 : 2, turn_b = about_x ? 2 : 0, fixed = about_x ? 0 : 1;
+      R.col(fixed) = R_world_parent.col(fixed);
+      R.col(turn_a) = cq * R_world_parent.col(turn_a) + sq * R_world_parent.col(turn_b);
+      R.col(turn_b) = cq * R_world_parent.col(turn_b) - sq * R_world_parent.col(turn_a);
       data.world_p[b] = p_world_parent + L * R_world_parent.col(2);
     }
 
