@@ -223,8 +223,7 @@ void validate_distance_grid(const DistanceGrid& grid, std::string_view where) {
   // only a failing block is searched for its first offender.
   const float* data = grid.distance_mm.data();
   constexpr std::int64_t kBlock = 4096;
-  std::int64_t first_bad = n;
-  for (std::int64_t b = 0; b < n && first_bad == n; b += kBlock) {
+  for (std::int64_t b = 0; b < n; b += kBlock) {
     const std::int64_t e = std::min(n, b + kBlock);
     std::uint32_t bad = 0;
     for (std::int64_t m = b; m < e; ++m) {
@@ -232,16 +231,9 @@ void validate_distance_grid(const DistanceGrid& grid, std::string_view where) {
       std::memcpy(&bits, data + m, sizeof bits);
       bad |= static_cast<std::uint32_t>((bits & 0x7f800000u) == 0x7f800000u);
     }
-    if (bad)
-      for (std::int64_t m = b; m < e; ++m)
-        if (!std::isfinite(data[m])) {
-          first_bad = m;
-          break;
-        }
-  }
-  for (std::int64_t m = first_bad; m < n; ++m) {
-    const float x = grid.distance_mm[static_cast<size_t>(m)];
-    if (std::isfinite(x)) continue;
+    if (!bad) continue;
+    const std::int64_t m = std::find_if_not(data + b, data + e, [](float x) { return std::isfinite(x); }) - data;
+    const float x = data[m];
     const std::string kind = std::isnan(x) ? "NaN" : (x > 0 ? "+inf" : "-inf");
     const std::int64_t i = m % nx, j = (m / nx) % ny, k = m / (nx * ny);
     fail(where, "voxels",

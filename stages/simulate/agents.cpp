@@ -11,11 +11,7 @@ int type_of(JointAxis a) { return a == JointAxis::X ? 0 : 1; }
 
 // Rotation of joint j's child frame relative to its parent: R(theta) about x or y.
 Mat3 joint_rotation(JointAxis a, double theta) {
-  const double c = std::cos(theta), s = std::sin(theta);
-  Mat3 R;
-  if (a == JointAxis::X) R << 1, 0, 0, 0, c, -s, 0, s, c;
-  else R << c, 0, s, 0, 1, 0, -s, 0, c;
-  return R;
+  return pin_rotation(a == JointAxis::X, std::cos(theta), std::sin(theta));
 }
 
 }  // namespace

@@ -82,11 +82,7 @@ void follow_orders(const SimulationModel& model, const DuctPath& path, double in
     const double lim = model.joints[i].limit_rad;
     theta = std::clamp(theta, -lim, lim);
     orders[i] = theta;
-    const double cq = std::cos(theta), sq = std::sin(theta);
-    Mat3 Rj;
-    if (c.axis[i] == JointAxis::X) Rj << 1, 0, 0, 0, cq, -sq, 0, sq, cq;
-    else Rj << cq, 0, sq, 0, 1, 0, -sq, 0, cq;
-    R = R * Rj;
+    R = R * pin_rotation(c.axis[i] == JointAxis::X, std::cos(theta), std::sin(theta));
     p += R.col(2) * L;
   }
 }

@@ -19,6 +19,15 @@ inline Mat3 skew(const Vec3& v) {
   return m;
 }
 
+// Orientation in its parent of a body turned by an angle (cosine c, sine s) about the parent's
+// x axis (about_x) or y axis: [1 0 0; 0 c -s; 0 s c] or [c 0 s; 0 1 0; -s 0 c].
+inline Mat3 pin_rotation(bool about_x, double c, double s) {
+  Mat3 R;
+  if (about_x) R << 1, 0, 0, 0, c, -s, 0, s, c;
+  else R << c, 0, s, 0, 1, 0, -s, 0, c;
+  return R;
+}
+
 // Plücker transform from frame A to frame B: B's origin sits at `r` (A coordinates) and
 // `E` maps A coordinates to B coordinates (E = R^T when R is B's orientation in A).
 struct Transform {
@@ -37,10 +46,7 @@ struct Transform {
     X.c = c;
     X.s = s;
     X.L = L;
-    // E = R^T, R the body's orientation in the parent: Rx = [1 0 0; 0 c -s; 0 s c],
-    // Ry = [c 0 s; 0 1 0; -s 0 c].
-    if (about_x) X.E << 1, 0, 0, 0, c, s, 0, -s, c;
-    else X.E << c, 0, -s, 0, 1, 0, s, 0, c;
+    X.E = pin_rotation(about_x, c, s).transpose();
     X.r = Vec3(0, 0, L);
     return X;
   }

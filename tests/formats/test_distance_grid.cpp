@@ -124,6 +124,16 @@ double distance_to_cell_face(const ImageGeometry& g, const Eigen::Vector3d& p) {
   return m;
 }
 
+// What validate_distance_grid says of `grid`: its error message, or "no error".
+std::string validation_message(const DistanceGrid& grid, const std::string& where) {
+  try {
+    validate_distance_grid(grid, where);
+  } catch (const FormatError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
 }  // namespace
 
 // Trilinear error bound for a C2 field: |f - I f| <= sum_a h_a^2 / 8 max |d2f/dx_a^2| over the
@@ -349,14 +359,7 @@ TEST(DistanceGrid, ValidationNamesTheFirstNonFiniteVoxelOfALargeGrid) {
   g.size = {40, 30, 20};
   DistanceGrid grid = linear_grid(g);
   validate_distance_grid(grid, "big.mha");
-  auto message = [&]() -> std::string {
-    try {
-      validate_distance_grid(grid, "big.mha");
-    } catch (const FormatError& e) {
-      return e.what();
-    }
-    return "no error";
-  };
+  auto message = [&] { return validation_message(grid, "big.mha"); };
   grid.distance_mm[static_cast<size_t>(g.linear_index(39, 29, 19))] = INFINITY;  // the last voxel
   EXPECT_EQ(message(), "big.mha: voxels: +inf at (39, 29, 19)");
   grid.distance_mm[static_cast<size_t>(g.linear_index(5, 13, 11))] = -std::nanf("");  // block 3
@@ -370,14 +373,7 @@ TEST(DistanceGrid, ValidationNamesTheFieldAndTheVoxel) {
   g.size = {20, 10, 9};
   DistanceGrid grid = linear_grid(g);
   validate_distance_grid(grid, "grid.nrrd");
-  auto message = [&]() -> std::string {
-    try {
-      validate_distance_grid(grid, "grid.nrrd");
-    } catch (const FormatError& e) {
-      return e.what();
-    }
-    return "no error";
-  };
+  auto message = [&] { return validation_message(grid, "grid.nrrd"); };
   grid.distance_mm[static_cast<size_t>(g.linear_index(12, 4, 7))] = std::nanf("");
   EXPECT_EQ(message(), "grid.nrrd: voxels: NaN at (12, 4, 7)");
   grid.distance_mm[static_cast<size_t>(g.linear_index(12, 4, 7))] = 0.0f;
