@@ -20,7 +20,7 @@ struct ChainData {
   std::vector<Vec6> c;              // velocity-product acceleration v x S qd
   std::vector<Vec6> a;              // spatial acceleration (with the gravity offset of ABA/RNEA)
   std::vector<Vec6> f;              // RNEA body forces
-  std::vector<Mat6> IA;             // articulated inertia
+  std::vector<Mat6> IA;             // articulated inertia (bodies >= 1: projected past their joint, Ia, once a pass is done)
   std::vector<Vec6> pA;             // articulated bias force
   std::vector<Vec6> U;
   std::vector<double> D, u;
