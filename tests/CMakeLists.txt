@@ -99,4 +99,9 @@ if(ENDOPROTO_HAVE_PIPELINE)
   add_test(NAME pipeline.report_chromium COMMAND ${ENDOPROTO_PEER_PYTHON}
            ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_report_chromium.py --work ${work})
   set_tests_properties(pipeline.report_chromium PROPERTIES FIXTURES_REQUIRED pipeline_report SKIP_RETURN_CODE 77)
+  add_test(NAME pipeline.case_simulations COMMAND ${ENDOPROTO_PEER_PYTHON}
+           ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_case_simulations.py --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
+           --work ${CMAKE_BINARY_DIR}/tests/case-simulations-work --shared-data ${ENDOPROTO_SHARED_DATA_DIR}
+           aorta s-tube y-bifurcation)
+  set_tests_properties(pipeline.case_simulations PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()

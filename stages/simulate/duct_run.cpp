@@ -5,6 +5,8 @@
 #include <limits>
 #include <numbers>
 
+#include <Eigen/Eigenvalues>
+
 #include "formats/error.hpp"
 #include "stages/simulate/agents.hpp"
 
@@ -33,14 +35,13 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
     }
     if (!found && br.start_node == src && !br.points.empty()) {
       e.source_mm = br.points.front().position_mm;
-      e.tangent = br.points.front().tangent;
+      e.tangent = entry_axis(br);
       found = true;
       entry_branch = b;
     }
   }
   if (!found || !(e.tangent.norm() > 0.5))
     fail(where, "branches", "no branch leaves the source with a defined tangent");
-  e.tangent.normalize();
   e.introducer_depth_mm = introducer_depth_mm(c.branches[entry_branch], grid, e, link_radius_mm);
   if (e.introducer_depth_mm < 0.0)
     fail(where, "branches[" + std::to_string(entry_branch) + "]",
@@ -52,6 +53,33 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
                              std::to_string(e.longest_path_mm) +
                              " mm): more links than the duct can hold (or a shorter --depth or --duration)");
   return e;
+}
+
+Eigen::Vector3d entry_axis(const CentrelineBranch& branch) {
+  const auto& pts = branch.points;
+  if (pts.empty()) return Eigen::Vector3d::Zero();
+  const double span_mm = std::max(2.0, 2.0 * pts.front().radius_mm);
+  const double arc0 = pts.front().arc_mm;
+  std::size_t n = 1;
+  while (n < pts.size() && pts[n].arc_mm - arc0 <= span_mm) ++n;
+  if (n < 2) {
+    const Eigen::Vector3d t = pts.front().tangent;
+    return t.norm() > 0.5 ? Eigen::Vector3d(t.normalized()) : Eigen::Vector3d::Zero();
+  }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) mean += pts[i].position_mm;
+  mean /= static_cast<double>(n);
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d d = pts[i].position_mm - mean;
+    scatter.noalias() += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  Eigen::Vector3d axis = eig.eigenvectors().col(2);
+  const Eigen::Vector3d chord = pts[n - 1].position_mm - pts.front().position_mm;
+  if (!(chord.norm() > 0.0)) return Eigen::Vector3d::Zero();
+  if (axis.dot(chord) < 0.0) axis = -axis;
+  return axis.normalized();
 }
 
 double introducer_depth_mm(const CentrelineBranch& branch, const DistanceGrid& grid, const DuctEntry& entry,
@@ -104,7 +132,10 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
   std::vector<char> engaged(static_cast<size_t>(N + 1), 0);
   DuctPath path;
   Eigen::VectorXd orders = Eigen::VectorXd::Zero(N + 1);
-  if (follow) path = farthest_path(centreline);
+  if (follow) {
+    path = farthest_path(centreline);
+    path.entry_tangent = entry.tangent;  // the introducer's axis, behind the source
+  }
   const long control_every = std::max(1L, std::lround(o.control_period_s / o.sim.dt_s));
   DuctRunResult r;
   r.trajectory.links = N;

@@ -1,0 +1,84 @@
+#!/usr/bin/python3
+"""Every sample case's simulations, as the case defines them (samples/cases/CASE.mk: its duct,
+design, controllers and push), made by the pipeline up to the simulation reports:
+  - every run ends without a divergence (make exits 0);
+  - the push reaches its depth: at least 95 % of speed x duration (the base ramps up in 0.05 s);
+  - the follow controller keeps the penetration under 0.05 mm (the specification's figure).
+The runs' figures are printed.
+
+  test_case_simulations.py --bin BUILD/bin --work DIR --shared-data DATA CASE...
+A case whose input volume is missing (the aorta without DATA/vmtk-aorta) is skipped; exit 77
+when every case is.
+"""
+import argparse
+import json
+import os
+import re
+import shlex
+import subprocess
+import sys
+
+TOP = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+def case_settings(case):
+    """The case file's `NAME := value` lines."""
+    settings = {}
+    with open(os.path.join(TOP, "samples", "cases", case + ".mk")) as f:
+        for line in f:
+            m = re.match(r"^([A-Z0-9_]+)\s*:=\s*(.*)$", line.strip())
+            if m:
+                settings[m.group(1)] = m.group(2)
+    return settings
+
+
+def flag(args_text, name):
+    words = shlex.split(args_text)
+    return float(words[words.index(name) + 1])
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bin", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--shared-data", required=True)
+    ap.add_argument("cases", nargs="+")
+    a = ap.parse_args()
+    failures, ran = [], 0
+    for case in a.cases:
+        s = case_settings(case)
+        if "INPUT" in s:
+            volume = s["INPUT"].replace("$(SHARED_DATA)", a.shared_data)
+            if not os.path.exists(volume):
+                print(f"[{case}] skipped: {volume} is missing")
+                continue
+        ran += 1
+        out = os.path.join(a.work, case)
+        controllers = s["CONTROLLERS"].split()
+        targets = [os.path.join(out, "sim", c + ".json") for c in controllers]
+        cmd = ["make", "-C", os.path.join(TOP, "pipeline"), "--no-print-directory", f"CASE={case}",
+               f"BIN={a.bin}", f"OUT={out}", f"SHARED_DATA={a.shared_data}", *targets]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            failures.append(f"[{case}] make exited {r.returncode}: {r.stderr.strip().splitlines()[-3:]}")
+            continue
+        depth = flag(s["SIM_ARGS"], "--insertion-speed") * flag(s["SIM_ARGS"], "--duration")
+        for c, path in zip(controllers, targets):
+            rep = json.load(open(path))
+            print(f"[{case} {c:<7}] reached {rep['reached_depth_mm']:.1f} mm of {depth:.1f} | contact force max "
+                  f"{rep['max_contact_force_N']:.4f} N mean {rep['mean_contact_force_N']:.5f} N | penetration max "
+                  f"{rep['max_penetration_mm']:.4f} mm | deviation max {rep['max_centreline_deviation_mm']:.2f} mm | "
+                  f"SMA {rep['sma_energy_J']:.3f} J")
+            if rep["reached_depth_mm"] < 0.95 * depth:
+                failures.append(f"[{case} {c}] reached {rep['reached_depth_mm']:.1f} mm, under 95 % of {depth:.1f} mm")
+            if c == "follow" and not rep["max_penetration_mm"] < 0.05:
+                failures.append(f"[{case} follow] penetration {rep['max_penetration_mm']:.4f} mm, not under 0.05 mm")
+    for f in failures:
+        print("FAIL:", f)
+    if failures:
+        return 1
+    return 0 if ran else 77
+
+
+if __name__ == "__main__":
+    sys.exit(main())
