@@ -34,8 +34,9 @@
 //   arc costs 1, more than the three other terms of the reference together, so a design that
 //   stops before the target never beats one that reaches it by saving force or energy.
 //   The contact run integrates with the simulator's implicit scheme at its step, 5e-4 s (the
-//   default of endoproto-simulate in a duct, whose figures on the aorta stay within 0.3 % of
-//   RK4 at its stable step of 2e-5 s; see stages/simulate/simulator.hpp). It used the
+//   default of endoproto-simulate in a duct: depths and joint angles close to RK4 at its
+//   stable step of 2e-5 s, light contact forces damped by tens of percent; see
+//   stages/simulate/simulator.hpp and scripts/study-step). It used the
 //   semi-implicit scheme at 3e-5 s before, 17 times the steps.
 // Every term's weight and scale is a setting (MechanicalWeights) and is written in the report.
 #pragma once

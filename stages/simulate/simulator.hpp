@@ -45,12 +45,20 @@
 // by explicit Euler. The matrix is solved in O(N) by the articulated-body recursions with the
 // body matrices I + h D_b + h^2 K_b (dynamics.hpp, solve_joint_space), so a step costs about one
 // derivative evaluation plus one ABA, and the penalty contact's stiff modes (n k / m of a light
-// link, c n / m) no longer bound the step: 5e-4 s (implicit_time_step) gives the figures of the
-// aorta runs that press on the wall (the sample case's, peak forces of newtons) within 0.3 % of
-// RK4 at its stable step of 2e-5 s; a grazing push (scripts/bench-simulate's, peak 59 mN) keeps
-// its depth and deviation but differs by up to 23 % in peak force and 11 % in contact impulse,
-// the scheme's damping of a brief touch. The lightly damped oscillations of
-// the Figure 4 experiment are damped by the scheme; --step-order keeps RK4.
+// link, c n / m) no longer bound the step. Its step, 5e-4 s (implicit_time_step), is set by
+// accuracy against RK4 at its stable step (2e-5 s), measured by scripts/study-step on the sample
+// cases' runs (aorta and S-tube, 10 links, each controller) and the benchmark's (aorta, 31
+// links): the depth reached is the same, joint angles stay within 0.06 to 2.8 degrees of the
+// reference (the aorta's chain slides along the wall, where small differences grow), the
+// deviation from the centreline within 6 %; the contact forces of these runs are light brief
+// touches (peaks of 3 to 50 mN), and the scheme damps them: peak force 4 to 66 % off, mean
+// force and impulse 0.2 to 68 % off. Halving the step (2.5e-4 s) brings the forces within 2 to
+// 23 %; doubling it (1e-3 s) takes them up to 230 %. The same one-stage scheme with the matrix
+// M + g h D + g^2 h^2 K and q += h (qd + g dv) at g = 1/2 (the linearised trapezoid, second
+// order, A- but not L-stable) was measured too: closer at 5e-4 s on most figures (joint angles
+// within 0.05 to 1.1 degrees, forces 0.01 to 79 %), but at 1e-3 s no better than this scheme
+// at 5e-4 s (peak forces up to 112 %), so it would not buy the larger step. The lightly damped
+// oscillations of the Figure 4 experiment are damped by the scheme; --step-order keeps RK4.
 // Link-versus-link collision (self_collision.hpp) adds its pair forces when the model enables it.
 // Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
 // max_speed_m_s, a contact point deeper than the link radius, two links overlapping by more than
