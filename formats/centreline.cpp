@@ -10,6 +10,8 @@
 #include <unordered_map>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
+
 #include "formats/error.hpp"
 
 namespace endoproto {
@@ -334,6 +336,33 @@ void convert_centreline_frame(Centreline& c, bool flip_xy) {
       flip(p.position_mm);
       flip(p.tangent);
     }
+}
+
+Eigen::Vector3d branch_start_axis(const CentrelineBranch& branch) {
+  const auto& pts = branch.points;
+  if (pts.empty()) return Eigen::Vector3d::Zero();
+  const double span_mm = std::max(2.0, 2.0 * pts.front().radius_mm);
+  const double arc0 = pts.front().arc_mm;
+  std::size_t n = 1;
+  while (n < pts.size() && pts[n].arc_mm - arc0 <= span_mm) ++n;
+  if (n < 2) {
+    const Eigen::Vector3d t = pts.front().tangent;
+    return t.norm() > 0.5 ? Eigen::Vector3d(t.normalized()) : Eigen::Vector3d::Zero();
+  }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) mean += pts[i].position_mm;
+  mean /= static_cast<double>(n);
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d d = pts[i].position_mm - mean;
+    scatter.noalias() += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  Eigen::Vector3d axis = eig.eigenvectors().col(2);
+  const Eigen::Vector3d chord = pts[n - 1].position_mm - pts.front().position_mm;
+  if (!(chord.norm() > 0.0)) return Eigen::Vector3d::Zero();
+  if (axis.dot(chord) < 0.0) axis = -axis;
+  return axis.normalized();
 }
 
 }  // namespace endoproto

@@ -61,6 +61,13 @@ void build_nodes(Centreline& c, double merge_tolerance_mm = 1e-3);
 // "branches[2].points[5].radius_mm".
 void validate_centreline(const Centreline& c, std::string_view where);
 
+// The duct's axis where `branch` starts (unit, along the branch; zero when its points give no
+// direction): the principal direction of its points within max(2 mm, two inscribed radii at the
+// start) of it. This, not the first point's tangent, is the direction a chain enters along: a
+// source given off the duct's axis starts the centreline with a short hook to the medial line
+// (the aorta sample's turns 90 degrees within a millimetre).
+Eigen::Vector3d branch_start_axis(const CentrelineBranch& branch);
+
 // LPS <-> RAS flip (x and y negated) of every point position, tangent and node position.
 void convert_centreline_frame(Centreline& c, bool flip_xy);
 

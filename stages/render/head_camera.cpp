@@ -14,9 +14,9 @@ DuctEntryPose duct_entry_pose(const Centreline& c, std::string_view where) {
   if (src < 0) fail(where, "nodes", "the centreline has no source node");
   for (const CentrelineBranch& br : c.branches)
     if (br.start_node == src && !br.points.empty()) {
-      const Eigen::Vector3d t = br.points.front().tangent;
+      const Eigen::Vector3d t = branch_start_axis(br);  // the simulator's entry direction
       if (!(t.norm() > 0.5)) break;
-      return {br.points.front().position_mm, t.normalized()};
+      return {br.points.front().position_mm, t};
     }
   fail(where, "branches", "no branch leaves the source with a defined tangent");
 }

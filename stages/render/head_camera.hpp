@@ -29,8 +29,9 @@ struct DuctEntryPose {
   Eigen::Vector3d tangent = Eigen::Vector3d::UnitZ();   // unit, into the duct
 };
 
-// The first point and tangent of the first branch leaving the source, as the simulator takes
-// them. Throws FormatError(where, field, ...) when there is no source or no defined tangent.
+// The first point of the first branch leaving the source and the duct's axis there
+// (branch_start_axis), as the simulator takes them. Throws FormatError(where, field, ...) when
+// there is no source or no defined axis.
 DuctEntryPose duct_entry_pose(const Centreline& c, std::string_view where = "centreline");
 
 // Pose of link N's distal end in LPS mm: position, and the rotation whose columns are the

@@ -5,8 +5,6 @@
 #include <limits>
 #include <numbers>
 
-#include <Eigen/Eigenvalues>
-
 #include "formats/error.hpp"
 #include "stages/simulate/agents.hpp"
 
@@ -35,7 +33,7 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
     }
     if (!found && br.start_node == src && !br.points.empty()) {
       e.source_mm = br.points.front().position_mm;
-      e.tangent = entry_axis(br);
+      e.tangent = branch_start_axis(br);
       found = true;
       entry_branch = b;
     }
@@ -53,33 +51,6 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
                              std::to_string(e.longest_path_mm) +
                              " mm): more links than the duct can hold (or a shorter --depth or --duration)");
   return e;
-}
-
-Eigen::Vector3d entry_axis(const CentrelineBranch& branch) {
-  const auto& pts = branch.points;
-  if (pts.empty()) return Eigen::Vector3d::Zero();
-  const double span_mm = std::max(2.0, 2.0 * pts.front().radius_mm);
-  const double arc0 = pts.front().arc_mm;
-  std::size_t n = 1;
-  while (n < pts.size() && pts[n].arc_mm - arc0 <= span_mm) ++n;
-  if (n < 2) {
-    const Eigen::Vector3d t = pts.front().tangent;
-    return t.norm() > 0.5 ? Eigen::Vector3d(t.normalized()) : Eigen::Vector3d::Zero();
-  }
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < n; ++i) mean += pts[i].position_mm;
-  mean /= static_cast<double>(n);
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d d = pts[i].position_mm - mean;
-    scatter.noalias() += d * d.transpose();
-  }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
-  Eigen::Vector3d axis = eig.eigenvectors().col(2);
-  const Eigen::Vector3d chord = pts[n - 1].position_mm - pts.front().position_mm;
-  if (!(chord.norm() > 0.0)) return Eigen::Vector3d::Zero();
-  if (axis.dot(chord) < 0.0) axis = -axis;
-  return axis.normalized();
 }
 
 double introducer_depth_mm(const CentrelineBranch& branch, const DistanceGrid& grid, const DuctEntry& entry,

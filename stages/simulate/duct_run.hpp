@@ -1,6 +1,6 @@
 // A run of the chain pushed into a duct: the distance grid (LPS mm) and its centreline place the
 // entry; the chain starts outside the patient with its head at the centreline's source, aligned
-// with the duct's axis there (entry_axis), and is pushed in along it. Points still behind the
+// with the duct's axis there (branch_start_axis), and is pushed in along it. Points still behind the
 // entry plane are in the introducer, a straight rigid tube on the entry axis whose bore clears
 // the chain by kIntroducerClearanceMm: its wall, not the grid's, holds them (the proximal chain,
 // free, would buckle under any push above its joints' stiffness over a link length). The base
@@ -46,13 +46,6 @@ inline constexpr double kIntroducerClearanceMm = 0.25;
 // Throws FormatError(where, field, ...) naming the offending point or quantity.
 DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushed_length_mm,
                      double link_radius_mm, std::string_view where);
-
-// The duct's axis at the source of `branch` (unit, into the duct; zero when undefined): the
-// principal direction of the branch's points within max(2 mm, two inscribed radii at the
-// source) of it. Not the first point's tangent: a source given off the duct's axis starts the
-// centreline with a short hook to the medial line (the aorta sample's turns 90 degrees within
-// a millimetre), and a chain pushed along the hook would enter across the duct.
-Eigen::Vector3d entry_axis(const CentrelineBranch& branch);
 
 // The introducer depth (see DuctEntry) for a chain of radius link_radius_mm entering at
 // entry.source_mm along entry.tangent: the depth of the first point of `branch` (from the

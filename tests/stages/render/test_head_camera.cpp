@@ -87,6 +87,28 @@ TEST(HeadCamera, EntryIsTheSourcePointAndTangent) {
   const DuctEntryPose e = duct_entry_pose(c, "cl.vtp");
   EXPECT_LT((e.source_mm - Eigen::Vector3d(5, 6, 7)).norm(), 1e-12);
   EXPECT_LT((e.tangent - Eigen::Vector3d(0, 0, -1)).norm(), 1e-12);
+  // A source 1 mm off the axis of a duct of radius 3 mm along -z, hooking to it: the pose keeps
+  // the source point and takes the duct's axis, as the simulator does (branch_start_axis), not
+  // the hook's tangent across the duct (over 30 degrees off). The least-squares tilt of one
+  // point 1 mm off among 13 over 6 mm is 5.3 degrees; tolerance 6.
+  Centreline hooked;
+  CentrelineBranch hb;
+  CentrelinePoint p0;
+  p0.position_mm = Eigen::Vector3d(6.0, 6.0, 7.0);
+  p0.radius_mm = 3.0;
+  hb.points.push_back(p0);
+  for (int i = 1; i <= 20; ++i) {
+    CentrelinePoint p;
+    p.position_mm = Eigen::Vector3d(5.0, 6.0, 7.0 - 0.5 * i);
+    p.radius_mm = 3.0;
+    hb.points.push_back(p);
+  }
+  hooked.branches.push_back(hb);
+  build_nodes(hooked);
+  const DuctEntryPose he = duct_entry_pose(hooked, "cl.vtp");
+  EXPECT_LT((he.source_mm - p0.position_mm).norm(), 1e-12);
+  EXPECT_LT(std::acos(std::min(1.0, -he.tangent.z())) * 180.0 / kPi, 6.0);
+  EXPECT_GT(std::acos(std::min(1.0, -hooked.branches[0].points[0].tangent.z())) * 180.0 / kPi, 30.0);
   Centreline none;
   none.branches.push_back(b);
   try {

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <numbers>
 
-#include "stages/simulate/duct_run.hpp"
 #include "stages/simulate/dynamics.hpp"
 #include "stages/simulate/follow.hpp"
 
@@ -76,40 +75,4 @@ TEST(Follow, OrdersPlaceTheKinematicChainOnTheArc) {
   // The head's tip reaches its place on the path (arc 60 mm) within the same bound.
   const Eigen::Vector3d head = (data.world_p[6] + data.world_R[6] * Vec3(0, 0, 0.010)) * 1e3;
   EXPECT_LT((head - path.point(60.0)).norm(), sagitta + 0.05);
-}
-
-TEST(DuctEntry, AxisIsTheDuctsNotTheHookOfAnOffAxisSource) {
-  // A source given 1 mm off the axis of a straight duct of radius 6.7 mm along +z: the line
-  // hooks to the axis in one step, and the first point's tangent lies across the duct (as the
-  // aorta sample's does). The axis over two radii is +z within the least-squares tilt of one
-  // point 1 mm off among 28 over 13.4 mm: about 1 degree; tolerance 1.5 degrees.
-  CentrelineBranch b;
-  auto add = [&](const Eigen::Vector3d& x) {
-    CentrelinePoint p;
-    p.position_mm = x;
-    p.radius_mm = 6.7;
-    p.arc_mm = b.points.empty() ? 0.0 : b.points.back().arc_mm + (x - b.points.back().position_mm).norm();
-    b.points.push_back(p);
-  };
-  add(Eigen::Vector3d(1.0, 0.0, 0.0));
-  for (int k = 1; k <= 60; ++k) add(Eigen::Vector3d(0.0, 0.0, 0.5 * k));
-  for (std::size_t i = 0; i + 1 < b.points.size(); ++i)
-    b.points[i].tangent = (b.points[i + 1].position_mm - b.points[i].position_mm).normalized();
-  b.points.back().tangent = Eigen::Vector3d::UnitZ();
-  ASSERT_GT(std::acos(b.points.front().tangent.dot(Eigen::Vector3d::UnitZ())), 1.0);
-  const Eigen::Vector3d axis = entry_axis(b);
-  EXPECT_NEAR(axis.norm(), 1.0, 1e-12);
-  EXPECT_LT(std::acos(std::min(1.0, axis.dot(Eigen::Vector3d::UnitZ()))) * 180.0 / std::numbers::pi, 1.5);
-
-  // On a straight branch it is the branch's direction, into the duct, to round-off.
-  CentrelineBranch straight;
-  const Eigen::Vector3d dir = Eigen::Vector3d(0.3, -0.4, -0.8).normalized();
-  for (int k = 0; k <= 40; ++k) {
-    CentrelinePoint p;
-    p.position_mm = Eigen::Vector3d(5.0, 1.0, -2.0) + 0.5 * k * dir;
-    p.radius_mm = 2.0;
-    p.arc_mm = 0.5 * k;
-    straight.points.push_back(p);
-  }
-  EXPECT_LE((entry_axis(straight) - dir).norm(), 1e-12);
 }
