@@ -338,10 +338,14 @@ void convert_centreline_frame(Centreline& c, bool flip_xy) {
     }
 }
 
+double branch_start_span_mm(const CentrelineBranch& branch) {
+  return branch.points.empty() ? 2.0 : std::max(2.0, 2.0 * branch.points.front().radius_mm);
+}
+
 Eigen::Vector3d branch_start_axis(const CentrelineBranch& branch) {
   const auto& pts = branch.points;
   if (pts.empty()) return Eigen::Vector3d::Zero();
-  const double span_mm = std::max(2.0, 2.0 * pts.front().radius_mm);
+  const double span_mm = branch_start_span_mm(branch);
   const double arc0 = pts.front().arc_mm;
   std::size_t n = 1;
   while (n < pts.size() && pts[n].arc_mm - arc0 <= span_mm) ++n;

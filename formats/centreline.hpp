@@ -67,6 +67,9 @@ void validate_centreline(const Centreline& c, std::string_view where);
 // source given off the duct's axis starts the centreline with a short hook to the medial line
 // (the aorta sample's turns 90 degrees within a millimetre).
 Eigen::Vector3d branch_start_axis(const CentrelineBranch& branch);
+// The arc length over which branch_start_axis fits its line: max(2 mm, two inscribed radii at
+// the branch's start); 2 mm for a branch without points.
+double branch_start_span_mm(const CentrelineBranch& branch);
 
 // LPS <-> RAS flip (x and y negated) of every point position, tangent and node position.
 void convert_centreline_frame(Centreline& c, bool flip_xy);

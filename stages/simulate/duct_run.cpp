@@ -105,7 +105,12 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
   Eigen::VectorXd orders = Eigen::VectorXd::Zero(N + 1);
   if (follow) {
     path = farthest_path(centreline);
-    path.entry_tangent = entry.tangent;  // the introducer's axis, behind the source
+    const int src = centreline.source_node();
+    for (const CentrelineBranch& br : centreline.branches)
+      if (br.start_node == src) {
+        blend_path_start(path, entry.tangent, branch_start_span_mm(br));
+        break;
+      }
   }
   const long control_every = std::max(1L, std::lround(o.control_period_s / o.sim.dt_s));
   DuctRunResult r;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 namespace endoproto::sim {
@@ -58,6 +59,19 @@ DuctPath farthest_path(const Centreline& c) {
   const Eigen::Vector3d t0 = c.branches[chain.front()].points.front().tangent;
   if (t0.norm() > 0.5) p.entry_tangent = t0.normalized();
   return p;
+}
+
+void blend_path_start(DuctPath& path, const Eigen::Vector3d& axis, double span_mm) {
+  path.entry_tangent = axis;
+  if (path.points_mm.empty() || !(span_mm > 0.0)) return;
+  const Eigen::Vector3d origin = path.points_mm.front();
+  for (std::size_t i = 0; i < path.points_mm.size() && path.arc_mm[i] < span_mm; ++i) {
+    const double s = path.arc_mm[i];
+    const double w = 0.5 * (1.0 + std::cos(std::numbers::pi * s / span_mm));
+    path.points_mm[i] += w * (origin + s * axis - path.points_mm[i]);
+  }
+  for (std::size_t i = 1; i < path.points_mm.size(); ++i)
+    path.arc_mm[i] = path.arc_mm[i - 1] + (path.points_mm[i] - path.points_mm[i - 1]).norm();
 }
 
 void follow_orders(const SimulationModel& model, const DuctPath& path, double insertion_m,

@@ -35,6 +35,13 @@ struct DuctPath {
 // Needs a centreline with a source (validated; throws std::invalid_argument otherwise).
 DuctPath farthest_path(const Centreline& c);
 
+// The path's start drawn onto the entry line: with e(s) = points_mm[0] + s axis (unit), every
+// point at arc s < span_mm moves to p(s) + w(s) (e(s) - p(s)), w(s) = (1 + cos(pi s / span)) / 2,
+// and the arcs are measured again; entry_tangent becomes axis. The chain leaves its introducer
+// on that line: a source given off the duct's axis starts the centreline with a hook to the
+// medial line, and joints asked to trace it as they pass the entry swing the whole chain beyond.
+void blend_path_start(DuctPath& path, const Eigen::Vector3d& axis, double span_mm);
+
 // Orders (rad) for joints 1..N into orders_rad ([0] untouched), for the chain's current base
 // placement and insertion `insertion_m`. Allocates nothing.
 void follow_orders(const SimulationModel& model, const DuctPath& path, double insertion_m,

@@ -12,8 +12,8 @@
 // diameter, every other value at its documented default) to the end of the aorta and of a
 // tortuous phantom, implicit integrator at 5e-4 s, 10 mm/s. Measured (one core, 2 to 6 s per
 // run on the helix):
-//   helix (35 links, to 217.5 mm): passive peak 64.1 mN, mean 27.2 mN; follow peak 26.1 mN,
-//     mean 10.3 mN, penetration 0.020 mm, SMA 67.0 J; agents peak 35.5 mN, mean 13.9 mN
+//   helix (35 links, to 217.5 mm): passive peak 64.1 mN, mean 27.2 mN; follow peak 27.0 mN,
+//     mean 10.2 mN, penetration 0.020 mm, SMA 66.8 J; agents peak 35.5 mN, mean 13.9 mN
 //     (-45%, -49%), SMA 54.7 J.
 //   aorta (12 links, to 79.1 mm): passive peak 4.4 mN, mean 0.11 mN; follow peak 24.6 mN,
 //     penetration 0.019 mm; agents the same as passive.

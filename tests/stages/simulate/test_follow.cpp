@@ -76,3 +76,40 @@ TEST(Follow, OrdersPlaceTheKinematicChainOnTheArc) {
   const Eigen::Vector3d head = (data.world_p[6] + data.world_R[6] * Vec3(0, 0, 0.010)) * 1e3;
   EXPECT_LT((head - path.point(60.0)).norm(), sagitta + 0.05);
 }
+
+TEST(Follow, PathStartIsDrawnOntoTheEntryLine) {
+  // A path whose source lies 1 mm off a duct along +z (the hook of a given source), blended
+  // over 13.4 mm onto the line from the source along +z. Truths: the source stays; beyond the
+  // span nothing moves; within it every point moves onto the segment between its old place and
+  // the line's point at its arc, by the cosine weight (1e-12 mm); the first segment then runs
+  // along the line (the weight's slope is zero at the start: within 1 degree).
+  DuctPath p;
+  p.points_mm.push_back(Eigen::Vector3d(1.0, 0.0, 0.0));
+  for (int k = 1; k <= 60; ++k) p.points_mm.push_back(Eigen::Vector3d(0.0, 0.0, 0.5 * k));
+  p.arc_mm.push_back(0.0);
+  for (std::size_t i = 1; i < p.points_mm.size(); ++i)
+    p.arc_mm.push_back(p.arc_mm.back() + (p.points_mm[i] - p.points_mm[i - 1]).norm());
+  const DuctPath before = p;
+  const double span = 13.4;
+  blend_path_start(p, Eigen::Vector3d::UnitZ(), span);
+  EXPECT_EQ(p.entry_tangent, Eigen::Vector3d::UnitZ());
+  EXPECT_LE((p.points_mm.front() - before.points_mm.front()).norm(), 1e-12);
+  for (std::size_t i = 0; i < p.points_mm.size(); ++i) {
+    const double s = before.arc_mm[i];
+    const double w = s < span ? 0.5 * (1.0 + std::cos(std::numbers::pi * s / span)) : 0.0;
+    const Eigen::Vector3d on_line = before.points_mm.front() + s * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d expected = before.points_mm[i] + w * (on_line - before.points_mm[i]);
+    EXPECT_LE((p.points_mm[i] - expected).norm(), 1e-12) << i;
+    if (i > 0) EXPECT_GT(p.arc_mm[i], p.arc_mm[i - 1]);
+  }
+  const Eigen::Vector3d first = (p.points_mm[1] - p.points_mm[0]).normalized();
+  EXPECT_LT(std::acos(std::min(1.0, first.z())) * 180.0 / std::numbers::pi, 1.0);
+  // A path already on the line is left as it is.
+  DuctPath straight = before;
+  for (std::size_t i = 0; i < straight.points_mm.size(); ++i) straight.points_mm[i] = Eigen::Vector3d(0, 0, 0.5 * i);
+  for (std::size_t i = 0; i < straight.points_mm.size(); ++i) straight.arc_mm[i] = 0.5 * i;
+  const DuctPath straight_before = straight;
+  blend_path_start(straight, Eigen::Vector3d::UnitZ(), span);
+  for (std::size_t i = 0; i < straight.points_mm.size(); ++i)
+    EXPECT_LE((straight.points_mm[i] - straight_before.points_mm[i]).norm(), 1e-12) << i;
+}
