@@ -53,7 +53,7 @@
 // deviation from the centreline within 6 %; the contact forces of these runs are light brief
 // touches (peaks of 3 to 50 mN), and the scheme damps them: peak force 4 to 66 % off, mean
 // force and impulse 0.2 to 68 % off. Halving the step (2.5e-4 s) brings the forces within
-// 23 %; doubling it (1e-3 s) takes them up to 230 %. The same one-stage scheme with the matrix
+// 23 %; doubling it (1e-3 s) takes them up to 88 %. The same one-stage scheme with the matrix
 // M + g h D + g^2 h^2 K and q += h (qd + g dv) at g = 1/2 (the linearised trapezoid, second
 // order, A- but not L-stable) was measured too: closer at 5e-4 s on most figures (joint angles
 // within 0.05 to 1.1 degrees, forces 0.01 to 79 %), but at 1e-3 s no better than this scheme
