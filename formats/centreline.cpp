@@ -338,6 +338,14 @@ void convert_centreline_frame(Centreline& c, bool flip_xy) {
     }
 }
 
+int source_branch_index(const Centreline& c) {
+  const int src = c.source_node();
+  if (src < 0) return -1;
+  for (std::size_t b = 0; b < c.branches.size(); ++b)
+    if (c.branches[b].start_node == src && !c.branches[b].points.empty()) return static_cast<int>(b);
+  return -1;
+}
+
 double branch_start_span_mm(const CentrelineBranch& branch) {
   return branch.points.empty() ? 2.0 : std::max(2.0, 2.0 * branch.points.front().radius_mm);
 }

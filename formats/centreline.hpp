@@ -61,6 +61,10 @@ void build_nodes(Centreline& c, double merge_tolerance_mm = 1e-3);
 // "branches[2].points[5].radius_mm".
 void validate_centreline(const Centreline& c, std::string_view where);
 
+// Index of the branch a chain enters along: the first branch with points leaving the Source
+// node; -1 when there is none (or no Source).
+int source_branch_index(const Centreline& c);
+
 // The duct's axis where `branch` starts (unit, along the branch; zero when its points give no
 // direction): the principal direction of its points within max(2 mm, two inscribed radii at the
 // start) of it. This, not the first point's tangent, is the direction a chain enters along: a

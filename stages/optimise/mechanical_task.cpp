@@ -52,6 +52,7 @@ MechanicalTask::MechanicalTask(Trajectory trajectory, const DistanceGrid* grid, 
   const CentrelineBranch& b = path_.branches.front();
   entry_.source_mm = b.points.front().position_mm;
   entry_.tangent = branch_start_axis(b);
+  entry_.start_span_mm = branch_start_span_mm(b);
   entry_.longest_path_mm = b.points.back().arc_mm;
   // The simulator's own check (duct_entry) also refuses a chain longer than the duct's longest
   // path; here the run stops at the target, so only the path to the target must be in the lumen.

@@ -15,8 +15,6 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
   const int src = c.source_node();
   if (src < 0) fail(where, "nodes", "the centreline has no source node");
   DuctEntry e;
-  bool found = false;
-  std::size_t entry_branch = 0;
   // A centreline ends on the duct's openings, where the lumen meets the grid's border or a cap:
   // its end points lie on the wall within the interpolation's error, a fraction of a voxel.
   const auto& h = grid.geometry.spacing_mm;
@@ -31,16 +29,18 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
              "lies outside the grid's lumen (signed distance " + std::to_string(phi) + " mm)");
       e.longest_path_mm = std::max(e.longest_path_mm, p.arc_mm);
     }
-    if (!found && br.start_node == src && !br.points.empty()) {
-      e.source_mm = br.points.front().position_mm;
-      e.tangent = branch_start_axis(br);
-      found = true;
-      entry_branch = b;
-    }
   }
-  if (!found || !(e.tangent.norm() > 0.5))
+  const int entry_branch = source_branch_index(c);
+  if (entry_branch >= 0) {
+    const CentrelineBranch& br = c.branches[static_cast<std::size_t>(entry_branch)];
+    e.source_mm = br.points.front().position_mm;
+    e.tangent = branch_start_axis(br);
+    e.start_span_mm = branch_start_span_mm(br);
+  }
+  if (entry_branch < 0 || !(e.tangent.norm() > 0.5))
     fail(where, "branches", "no branch leaves the source with a defined tangent");
-  e.introducer_depth_mm = introducer_depth_mm(c.branches[entry_branch], grid, e, link_radius_mm);
+  e.introducer_depth_mm =
+      introducer_depth_mm(c.branches[static_cast<std::size_t>(entry_branch)], grid, e, link_radius_mm);
   if (e.introducer_depth_mm < 0.0)
     fail(where, "branches[" + std::to_string(entry_branch) + "]",
          "the duct never clears the chain's radius plus " + std::to_string(kEntryClearanceMarginMm) +
@@ -105,12 +105,7 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
   Eigen::VectorXd orders = Eigen::VectorXd::Zero(N + 1);
   if (follow) {
     path = farthest_path(centreline);
-    const int src = centreline.source_node();
-    for (const CentrelineBranch& br : centreline.branches)
-      if (br.start_node == src) {
-        blend_path_start(path, entry.tangent, branch_start_span_mm(br));
-        break;
-      }
+    blend_path_start(path, entry.tangent, entry.start_span_mm);
   }
   const long control_every = std::max(1L, std::lround(o.control_period_s / o.sim.dt_s));
   DuctRunResult r;

@@ -23,6 +23,9 @@ struct DuctEntry {
   Eigen::Vector3d source_mm;  // LPS
   Eigen::Vector3d tangent;    // unit, into the duct
   double longest_path_mm = 0.0;  // largest arc length from the source
+  // Arc length from the source over which the tangent is fitted (branch_start_span_mm); follow's
+  // path is blended onto the entry line over it (blend_path_start). Zero: no blend.
+  double start_span_mm = 0.0;
   // How far past the source (along the tangent) the introducer reaches: points nearer the
   // source than this feel the introducer's wall, not the grid's. At an opening the source lies on the cap that closes the
   // duct at the volume's border, so a head starting there would sit in the cap; the introducer

@@ -321,38 +321,54 @@ TEST(Centreline, FrameFlipNegatesXYOfEverythingAndIsItsOwnInverse) {
   EXPECT_EQ(c.nodes[2].position_mm, original.nodes[2].position_mm);
 }
 
+// A one-branch centreline through `points` (radius `radius_mm` everywhere): build_nodes gives
+// it its Source, arcs and tangents.
+static Centreline one_branch(const std::vector<Eigen::Vector3d>& points, double radius_mm) {
+  Centreline c;
+  c.branches.emplace_back();
+  for (const Eigen::Vector3d& x : points) {
+    CentrelinePoint p;
+    p.position_mm = x;
+    p.radius_mm = radius_mm;
+    c.branches[0].points.push_back(p);
+  }
+  build_nodes(c);
+  return c;
+}
+
 TEST(Centreline, StartAxisIsTheDuctsNotTheHookOfAnOffAxisSource) {
   // A source given 1 mm off the axis of a straight duct of radius 6.7 mm along +z: the line
   // hooks to the axis in one step, and the first point's tangent lies across the duct (as the
   // aorta sample's does). The axis over two radii is +z within the least-squares tilt of one
   // point 1 mm off among 28 over 13.4 mm: about 1 degree; tolerance 1.5 degrees.
-  CentrelineBranch b;
-  auto add = [&](const Eigen::Vector3d& x) {
-    CentrelinePoint p;
-    p.position_mm = x;
-    p.radius_mm = 6.7;
-    p.arc_mm = b.points.empty() ? 0.0 : b.points.back().arc_mm + (x - b.points.back().position_mm).norm();
-    b.points.push_back(p);
-  };
-  add(Eigen::Vector3d(1.0, 0.0, 0.0));
-  for (int k = 1; k <= 60; ++k) add(Eigen::Vector3d(0.0, 0.0, 0.5 * k));
-  for (std::size_t i = 0; i + 1 < b.points.size(); ++i)
-    b.points[i].tangent = (b.points[i + 1].position_mm - b.points[i].position_mm).normalized();
-  b.points.back().tangent = Eigen::Vector3d::UnitZ();
+  std::vector<Eigen::Vector3d> hook{Eigen::Vector3d(1.0, 0.0, 0.0)};
+  for (int k = 1; k <= 60; ++k) hook.emplace_back(0.0, 0.0, 0.5 * k);
+  const Centreline hooked = one_branch(hook, 6.7);
+  ASSERT_EQ(source_branch_index(hooked), 0);
+  const CentrelineBranch& b = hooked.branches[0];
   ASSERT_GT(std::acos(b.points.front().tangent.dot(Eigen::Vector3d::UnitZ())), 1.0);
+  EXPECT_DOUBLE_EQ(branch_start_span_mm(b), 13.4);
   const Eigen::Vector3d axis = branch_start_axis(b);
   EXPECT_NEAR(axis.norm(), 1.0, 1e-12);
   EXPECT_LT(std::acos(std::min(1.0, axis.dot(Eigen::Vector3d::UnitZ()))) * 180.0 / std::numbers::pi, 1.5);
 
-  // On a straight branch it is the branch's direction, into the duct, to round-off.
-  CentrelineBranch straight;
+  // On a straight branch it is the branch's direction, into the duct, to round-off; the span of
+  // a thin duct is the 2 mm floor.
   const Eigen::Vector3d dir = Eigen::Vector3d(0.3, -0.4, -0.8).normalized();
-  for (int k = 0; k <= 40; ++k) {
-    CentrelinePoint p;
-    p.position_mm = Eigen::Vector3d(5.0, 1.0, -2.0) + 0.5 * k * dir;
-    p.radius_mm = 2.0;
-    p.arc_mm = 0.5 * k;
-    straight.points.push_back(p);
-  }
-  EXPECT_LE((branch_start_axis(straight) - dir).norm(), 1e-12);
+  std::vector<Eigen::Vector3d> line;
+  for (int k = 0; k <= 40; ++k) line.push_back(Eigen::Vector3d(5.0, 1.0, -2.0) + 0.5 * k * dir);
+  const Centreline straight = one_branch(line, 0.6);
+  EXPECT_DOUBLE_EQ(branch_start_span_mm(straight.branches[0]), 2.0);
+  EXPECT_LE((branch_start_axis(straight.branches[0]) - dir).norm(), 1e-12);
+}
+
+TEST(Centreline, SourceBranchIsTheFirstLeavingTheSource) {
+  Centreline c = one_branch({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, 5)}, 1.0);
+  c.branches.insert(c.branches.begin(), c.branches[0]);
+  c.branches[0].start_node = c.branches[0].end_node;  // runs into the source, not out of it
+  EXPECT_EQ(source_branch_index(c), 1);
+  c.branches[1].points.clear();  // a branch without points is no entry
+  EXPECT_EQ(source_branch_index(c), -1);
+  c.nodes.clear();
+  EXPECT_EQ(source_branch_index(c), -1);
 }

@@ -312,6 +312,9 @@ TEST(Spatial, PinTransformsAgreeWithTheGeneralForm) {
       const Vec6 m = G.col(0), f = G.col(1);
       EXPECT_LE((pin.apply_motion(m) - general.apply_motion(m)).norm(), 1e-14 * m.norm());
       EXPECT_LE((pin.inverse_force(f) - general.inverse_force(f)).norm(), 1e-14 * f.norm());
+      EXPECT_LE((pin.apply_force(f) - general.apply_force(f)).norm(), 1e-14 * f.norm());
+      EXPECT_LE((pin.inverse_motion(m) - general.inverse_motion(m)).norm(), 1e-14 * m.norm());
+      EXPECT_LE((pin.apply_motion(m) - pin.motion_matrix() * m).norm(), 1e-14 * m.norm());
     }
   }
 }
