@@ -104,7 +104,7 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
   DuctPath path;
   Eigen::VectorXd orders = Eigen::VectorXd::Zero(N + 1);
   if (follow) {
-    path = farthest_path(centreline);
+    path = farthest_path(centreline, &entry.tangent);
     blend_path_start(path, entry.tangent, entry.start_span_mm);
   }
   const long control_every = std::max(1L, std::lround(o.control_period_s / o.sim.dt_s));

@@ -20,18 +20,10 @@ Eigen::Vector3d DuctPath::point(double a) const {
   return points_mm[i - 1] + t * (points_mm[i] - points_mm[i - 1]);
 }
 
-DuctPath farthest_path(const Centreline& c) {
-  const int src = c.source_node();
-  if (src < 0 || c.branches.empty()) throw std::invalid_argument("centreline without a source");
-  std::size_t best = 0;
-  double best_arc = -1.0;
-  for (std::size_t b = 0; b < c.branches.size(); ++b)
-    if (!c.branches[b].points.empty() && c.branches[b].points.back().arc_mm > best_arc) {
-      best_arc = c.branches[b].points.back().arc_mm;
-      best = b;
-    }
-  // Walk back to the source through the branches ending where the current one starts.
-  std::vector<std::size_t> chain{best};
+// The branches from the source to branch `last`, walking back through the branches ending where
+// the current one starts.
+static std::vector<std::size_t> branches_to(const Centreline& c, int src, std::size_t last) {
+  std::vector<std::size_t> chain{last};
   while (c.branches[chain.back()].start_node != src && chain.size() <= c.branches.size()) {
     const int start = c.branches[chain.back()].start_node;
     bool found = false;
@@ -43,6 +35,22 @@ DuctPath farthest_path(const Centreline& c) {
     if (!found) break;
   }
   std::reverse(chain.begin(), chain.end());
+  return chain;
+}
+
+DuctPath farthest_path(const Centreline& c, const Eigen::Vector3d* entry_axis) {
+  const int src = c.source_node();
+  if (src < 0 || c.branches.empty()) throw std::invalid_argument("centreline without a source");
+  std::vector<std::size_t> chain;
+  double best_arc = -1.0;
+  for (std::size_t b = 0; b < c.branches.size(); ++b) {
+    if (c.branches[b].points.empty() || !(c.branches[b].points.back().arc_mm > best_arc)) continue;
+    std::vector<std::size_t> to_b = branches_to(c, src, b);
+    if (entry_axis && branch_start_axis(c.branches[to_b.front()]).dot(*entry_axis) <= 0.5) continue;
+    best_arc = c.branches[b].points.back().arc_mm;
+    chain = std::move(to_b);
+  }
+  if (chain.empty()) throw std::invalid_argument("no path leaves the source along the entry axis");
   DuctPath p;
   double arc = 0.0;
   for (std::size_t b : chain)

@@ -32,8 +32,12 @@ struct DuctPath {
 };
 
 // The path from the source to the end point of largest arc length, through parent branches.
-// Needs a centreline with a source (validated; throws std::invalid_argument otherwise).
-DuctPath farthest_path(const Centreline& c);
+// With entry_axis (unit), only the paths whose first branch leaves the source within 60 degrees
+// of it count: a source inside a tube has branches leaving it both ways, and the chain enters
+// along one of them (the overlapping trunks of a raw VMTK centreline all leave the same way).
+// Needs a centreline with a source (validated) and, with entry_axis, a path along it; throws
+// std::invalid_argument otherwise.
+DuctPath farthest_path(const Centreline& c, const Eigen::Vector3d* entry_axis = nullptr);
 
 // The path's start drawn onto the entry line: with e(s) = points_mm[0] + s axis (unit), every
 // point at arc s < span_mm moves to p(s) + w(s) (e(s) - p(s)), w(s) = (1 + cos(pi s / span)) / 2,

@@ -44,6 +44,33 @@ TEST(Follow, PathPointsFollowTheArcAndItsExtensions) {
   EXPECT_NEAR((path.point(-10.0) - Eigen::Vector3d(0, 0, -10)).norm(), 0.0, 0.045);
 }
 
+TEST(Follow, FarthestPathLeavesTheSourceAlongTheEntryAxis) {
+  // A source inside a straight tube: one branch leaves it along +z (20 mm), the other along -z
+  // (40 mm). The farthest end is the -z one; a chain entering along +z (the first branch, as
+  // duct_entry takes it) must follow the +z branch. Positions exact: the points are copied.
+  Centreline c;
+  for (const double dir : {1.0, -1.0}) {
+    CentrelineBranch b;
+    for (int k = 0; k <= (dir > 0 ? 40 : 80); ++k) {
+      CentrelinePoint p;
+      p.position_mm = Eigen::Vector3d(0, 0, dir * 0.5 * k);
+      p.radius_mm = 3.0;
+      b.points.push_back(p);
+    }
+    c.branches.push_back(b);
+  }
+  build_nodes(c);
+  ASSERT_EQ(c.branches[1].start_node, c.source_node());
+  EXPECT_EQ(farthest_path(c).points_mm.back(), Eigen::Vector3d(0, 0, -40));
+  const Eigen::Vector3d axis = branch_start_axis(c.branches[static_cast<std::size_t>(source_branch_index(c))]);
+  ASSERT_LE((axis - Eigen::Vector3d::UnitZ()).norm(), 1e-12);
+  const DuctPath along = farthest_path(c, &axis);
+  EXPECT_EQ(along.points_mm.back(), Eigen::Vector3d(0, 0, 20));
+  EXPECT_DOUBLE_EQ(along.arc_mm.back(), 20.0);
+  const Eigen::Vector3d across = Eigen::Vector3d::UnitX();
+  EXPECT_THROW(farthest_path(c, &across), std::invalid_argument);
+}
+
 TEST(Follow, OrdersPlaceTheKinematicChainOnTheArc) {
   // Six 10 mm links, fully inserted (the head's tip at arc 60 mm), on the 60 mm arc in the y-z
   // plane: a bend about x, so only the x joints (odd) bend and the y joints stay straight.
@@ -100,7 +127,9 @@ TEST(Follow, PathStartIsDrawnOntoTheEntryLine) {
     const Eigen::Vector3d on_line = before.points_mm.front() + s * Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d expected = before.points_mm[i] + w * (on_line - before.points_mm[i]);
     EXPECT_LE((p.points_mm[i] - expected).norm(), 1e-12) << i;
-    if (i > 0) EXPECT_GT(p.arc_mm[i], p.arc_mm[i - 1]);
+    if (i > 0) {
+      EXPECT_GT(p.arc_mm[i], p.arc_mm[i - 1]);
+    }
   }
   const Eigen::Vector3d first = (p.points_mm[1] - p.points_mm[0]).normalized();
   EXPECT_LT(std::acos(std::min(1.0, first.z())) * 180.0 / std::numbers::pi, 1.0);
