@@ -13,6 +13,8 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(ENDOPROTO_BUILD_TESTS "Build the test suite" ON)
+# The programs of scripts/bench-*; no test runs them (the sanitizer build leaves them out).
+option(ENDOPROTO_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 option(ENDOPROTO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ENDOPROTO_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only; scripts/fuzz)" OFF)
 

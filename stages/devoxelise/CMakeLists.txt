@@ -25,6 +25,8 @@ target_link_libraries(endoproto-devoxelise PRIVATE endoproto_large_pages endopro
                       nlohmann_json::nlohmann_json)
 
 # Warm, kernel-by-kernel timings for scripts/bench-devoxelise.
-add_executable(endoproto-bench-devoxelise bench_devoxelise.cpp)
-target_link_libraries(endoproto-bench-devoxelise PRIVATE endoproto_large_pages endoproto_devoxelise CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+if(ENDOPROTO_BUILD_BENCHMARKS)
+  add_executable(endoproto-bench-devoxelise bench_devoxelise.cpp)
+  target_link_libraries(endoproto-bench-devoxelise PRIVATE endoproto_large_pages endoproto_devoxelise CLI11::CLI11
+                        nlohmann_json::nlohmann_json)
+endif()

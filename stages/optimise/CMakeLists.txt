@@ -41,7 +41,7 @@ cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL endoproto_optimise_cli
 
 # The comparison with pagmo2's genetic algorithm, for scripts/bench-optimise only.
 find_package(Pagmo QUIET)
-if(Pagmo_FOUND)
+if(Pagmo_FOUND AND ENDOPROTO_BUILD_BENCHMARKS)
   add_executable(bench-optimise-pagmo bench/bench_optimise_pagmo.cpp)
   target_link_libraries(bench-optimise-pagmo PRIVATE endoproto_large_pages endoproto_optimise Pagmo::pagmo CLI11::CLI11)
 endif()

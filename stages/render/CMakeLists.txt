@@ -27,9 +27,11 @@ add_executable(endoproto-render main.cpp)
 target_link_libraries(endoproto-render PRIVATE endoproto_large_pages endoproto_render endoproto_render_output endoproto_cli)
 
 # For scripts/bench-render.
-add_executable(endoproto-render-bench bench_render.cpp)
-target_link_libraries(endoproto-render-bench PRIVATE endoproto_large_pages endoproto_render endoproto_render_output endoproto_cli
-                      opencv_core opencv_imgcodecs opencv_imgproc)
+if(ENDOPROTO_BUILD_BENCHMARKS)
+  add_executable(endoproto-render-bench bench_render.cpp)
+  target_link_libraries(endoproto-render-bench PRIVATE endoproto_large_pages endoproto_render endoproto_render_output
+                        endoproto_cli opencv_core opencv_imgcodecs opencv_imgproc)
+endif()
 
 # Tests of the frame output and of the program: link the output library, build the program first.
 # The head-camera test compares with the simulator's own kinematics when that stage is built.

@@ -41,11 +41,14 @@ endfunction()
 cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL endoproto_simulate_cli_test_dependency)
 
 # For scripts/bench-simulate: our step rate, and the MuJoCo peer when libmujoco-dev is installed.
-add_executable(endoproto-bench-simulate bench/bench_simulate.cpp)
-target_link_libraries(endoproto-bench-simulate PRIVATE endoproto_large_pages endoproto_simulate CLI11::CLI11 nlohmann_json::nlohmann_json)
-find_package(mujoco QUIET)
-if(mujoco_FOUND)
-  add_executable(endoproto-bench-simulate-mujoco bench/bench_simulate_mujoco.cpp)
-  target_link_libraries(endoproto-bench-simulate-mujoco PRIVATE endoproto_large_pages endoproto_simulate mujoco::mujoco CLI11::CLI11
+if(ENDOPROTO_BUILD_BENCHMARKS)
+  add_executable(endoproto-bench-simulate bench/bench_simulate.cpp)
+  target_link_libraries(endoproto-bench-simulate PRIVATE endoproto_large_pages endoproto_simulate CLI11::CLI11
                         nlohmann_json::nlohmann_json)
+  find_package(mujoco QUIET)
+  if(mujoco_FOUND)
+    add_executable(endoproto-bench-simulate-mujoco bench/bench_simulate_mujoco.cpp)
+    target_link_libraries(endoproto-bench-simulate-mujoco PRIVATE endoproto_large_pages endoproto_simulate mujoco::mujoco
+                          CLI11::CLI11 nlohmann_json::nlohmann_json)
+  endif()
 endif()
