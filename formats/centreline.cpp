@@ -346,6 +346,19 @@ int source_branch_index(const Centreline& c) {
   return -1;
 }
 
+std::optional<CentrelineEntry> centreline_entry(const Centreline& c) {
+  const int b = source_branch_index(c);
+  if (b < 0) return std::nullopt;
+  const CentrelineBranch& br = c.branches[static_cast<std::size_t>(b)];
+  CentrelineEntry e;
+  e.branch = b;
+  e.source_mm = br.points.front().position_mm;
+  e.axis = branch_start_axis(br);
+  e.span_mm = branch_start_span_mm(br);
+  if (!(e.axis.norm() > 0.5)) return std::nullopt;
+  return e;
+}
+
 double branch_start_span_mm(const CentrelineBranch& branch) {
   return branch.points.empty() ? 2.0 : std::max(2.0, 2.0 * branch.points.front().radius_mm);
 }

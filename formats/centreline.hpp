@@ -7,6 +7,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <string_view>
 #include <vector>
 
@@ -74,6 +75,18 @@ Eigen::Vector3d branch_start_axis(const CentrelineBranch& branch);
 // The arc length over which branch_start_axis fits its line: max(2 mm, two inscribed radii at
 // the branch's start); 2 mm for a branch without points.
 double branch_start_span_mm(const CentrelineBranch& branch);
+
+// Where a chain enters the duct: the first point of the source branch (source_branch_index),
+// the duct's axis there (branch_start_axis) and the arc length that axis is fitted over
+// (branch_start_span_mm).
+struct CentrelineEntry {
+  int branch = -1;
+  Eigen::Vector3d source_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();  // unit
+  double span_mm = 0.0;
+};
+// nullopt when no branch with points leaves the Source, or when its points give no direction.
+std::optional<CentrelineEntry> centreline_entry(const Centreline& c);
 
 // LPS <-> RAS flip (x and y negated) of every point position, tangent and node position.
 void convert_centreline_frame(Centreline& c, bool flip_xy);

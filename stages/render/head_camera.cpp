@@ -11,12 +11,8 @@ namespace endoproto::render {
 
 DuctEntryPose duct_entry_pose(const Centreline& c, std::string_view where) {
   if (c.source_node() < 0) fail(where, "nodes", "the centreline has no source node");
-  const int b = source_branch_index(c);
-  if (b >= 0) {
-    const CentrelineBranch& br = c.branches[static_cast<std::size_t>(b)];
-    const Eigen::Vector3d t = branch_start_axis(br);  // the simulator's entry direction
-    if (t.norm() > 0.5) return {br.points.front().position_mm, t};
-  }
+  // The simulator's entry point and direction.
+  if (const std::optional<CentrelineEntry> e = centreline_entry(c)) return {e->source_mm, e->axis};
   fail(where, "branches", "no branch leaves the source with a defined tangent");
 }
 

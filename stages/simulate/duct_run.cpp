@@ -30,15 +30,12 @@ DuctEntry duct_entry(const Centreline& c, const DistanceGrid& grid, double pushe
       e.longest_path_mm = std::max(e.longest_path_mm, p.arc_mm);
     }
   }
-  const int entry_branch = source_branch_index(c);
-  if (entry_branch >= 0) {
-    const CentrelineBranch& br = c.branches[static_cast<std::size_t>(entry_branch)];
-    e.source_mm = br.points.front().position_mm;
-    e.tangent = branch_start_axis(br);
-    e.start_span_mm = branch_start_span_mm(br);
-  }
-  if (entry_branch < 0 || !(e.tangent.norm() > 0.5))
-    fail(where, "branches", "no branch leaves the source with a defined tangent");
+  const std::optional<CentrelineEntry> ce = centreline_entry(c);
+  if (!ce) fail(where, "branches", "no branch leaves the source with a defined tangent");
+  const int entry_branch = ce->branch;
+  e.source_mm = ce->source_mm;
+  e.tangent = ce->axis;
+  e.start_span_mm = ce->span_mm;
   e.introducer_depth_mm =
       introducer_depth_mm(c.branches[static_cast<std::size_t>(entry_branch)], grid, e, link_radius_mm);
   if (e.introducer_depth_mm < 0.0)
