@@ -91,6 +91,8 @@ DuctRunMeasures MechanicalTask::run(const ChainDesign& design, bool contact, con
   o.sim.grid = with_grid ? grid_ : nullptr;
   o.sim.integrator = s.integrator;
   o.sim.dt_s = m.dt_s;
+  // As endoproto-simulate's duct runs, so that a design replays there with the same figures.
+  o.sim.quiet_step_s = s.integrator == sim::Integrator::Implicit ? sim::quiet_time_step(model) : 0.0;
   o.sim.base = sim::BaseDrive::Speed;
   o.sim.insertion_speed_m_s = speed * 1e-3;
   o.sim.max_insertion_force_N = design.base.max_insertion_force_N;

@@ -34,25 +34,30 @@ Vec3 radial_offset(const Vec3& p, const ContactParams& params) {
   return e - e.dot(params.entry_direction) * params.entry_direction;
 }
 
-void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& grid,
-                     const InteractionPoint& ip, const ContactParams& params, ContactSummary& s) {
+// Returns a lower bound (m) of how far the point may move before it touches a wall: in the
+// introducer, the bore's play or the way to the entry plane; in the duct, half the grid's
+// distance at the point (the interpolant's slope can exceed 1 near the wall); 0 in contact.
+double add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& grid,
+                       const InteractionPoint& ip, const ContactParams& params, ContactSummary& s) {
   const Mat3& R = data.world_R[ip.body];
   const Vec3 p_world = data.world_p[ip.body] + R * ip.local_m;
-  const bool introducer = past_entry_m(params, p_world) < 0.0;
+  const double past = past_entry_m(params, p_world);
+  const bool introducer = past < 0.0;
   Vec3 n_out;  // out of the lumen (or the bore), into the wall
   double delta;
   if (introducer) {
     const Vec3 r = radial_offset(p_world, params);
     const double rn = r.norm();
-    if (!(rn > params.introducer_radius_m)) return;
+    // Past the plane, the duct's wall takes over.
+    if (!(rn > params.introducer_radius_m)) return std::min(params.introducer_radius_m - rn, -past);
     n_out = r / rn;
     delta = rn - params.introducer_radius_m;
   } else {
     ++s.grid_samples;
     const DistanceSample g = grid.sample(p_world * 1000.0, params.interpolation);
-    if (!(g.distance_mm > 0.0)) return;
+    if (!(g.distance_mm > 0.0)) return -0.5e-3 * g.distance_mm;
     const double norm = g.gradient.norm();
-    if (!(norm > 1e-12)) return;
+    if (!(norm > 1e-12)) return 0.0;
     n_out = g.gradient / norm;
     delta = g.distance_mm * 1e-3;
   }
@@ -74,7 +79,7 @@ void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& gri
     dfn_ddelta = p * kdp / delta * (1.0 + a * delta_dot);
     dfn_ddelta_dot = kdp * a;
   }
-  if (!(fn > 0.0)) return;  // the wall never pulls
+  if (!(fn > 0.0)) return 0.0;  // the wall never pulls
   Vec3 F = -fn * n_out;
   const Vec3 vt = v_world - delta_dot * n_out;
   const double eps = params.friction_regularisation_m_s;
@@ -106,7 +111,7 @@ void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& gri
       s.introducer_max_penetration_m = delta;
       s.introducer_max_penetration_body = ip.body;
     }
-    return;
+    return 0.0;
   }
   ++s.active_points;
   s.total_normal_force_N += fn;
@@ -117,6 +122,7 @@ void add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& gri
     s.max_penetration_m = delta;
     s.max_penetration_body = ip.body;
   }
+  return 0.0;
 }
 
 }  // namespace
@@ -133,6 +139,7 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
   s.introducer_normal_force_N = 0.0;
   s.introducer_max_penetration_m = 0.0;
   s.introducer_max_penetration_body = -1;
+  s.clearance_m = std::numeric_limits<double>::infinity();
   s.body_normal_force_N.assign(static_cast<size_t>(model.dofs()), 0.0);
   s.body_normal_force_local_N.assign(static_cast<size_t>(model.dofs()), Vec3::Zero());
   const double margin_m = params.broad_phase_margin_mm * 1e-3;
@@ -143,26 +150,45 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
   }
   // Where a body part (a segment a-b of the chain's axis, or a point a = b, dilated by rho)
   // reaches behind the entry plane, it is clear of the introducer's bore when both ends are:
-  // the distance from the axis is convex along a segment.
+  // the distance from the axis is convex along a segment. Each proof lowers the clearance to
+  // its slack: to touch the bore, a part must both be behind the plane and cross the bore's
+  // play, so the larger of the two ways is a bound.
   const double bore = params.introducer_radius_m;
+  double clearance = std::numeric_limits<double>::infinity();
   auto bore_clear = [&](const Vec3& a, const Vec3& b, double rho) {
-    if (std::min(past_entry_m(params, a), past_entry_m(params, b)) >= rho) return true;
-    return radial_offset(a, params).norm() + rho < bore && radial_offset(b, params).norm() + rho < bore;
+    const double past = std::min(past_entry_m(params, a), past_entry_m(params, b)) - rho;
+    const double play = bore - rho - std::max(radial_offset(a, params).norm(), radial_offset(b, params).norm());
+    const double bound = std::max(past, play);
+    if (past < 0.0 && !(play > 0.0)) return false;
+    if (bound > 0.0) clearance = std::min(clearance, bound);
+    return true;
   };
   // True when the sphere (centre c, radius rho, metres) is wholly behind the entry plane, or
   // proved inside the lumen by one sample or by the cache (slot k).
+  // A sphere just behind the plane (within kNearPlaneM) is also proved against the grid, for the
+  // clearance: the plane alone would give it none as it crosses.
+  constexpr double kNearPlaneM = 1e-3;
   auto grid_clear = [&](const Vec3& c, double rho, std::size_t k) {
-    if (past_entry_m(params, c) < -rho) return true;
-    if (cache) {
-      if (cache->slack_m[k] > 0.0 && (c - cache->centre_m[k]).norm() < cache->slack_m[k]) return true;
+    const double behind = -past_entry_m(params, c) - rho;
+    if (behind > kNearPlaneM) {
+      clearance = std::min(clearance, behind);
+      return true;
     }
-    ++s.grid_samples;
-    const double slack = -(grid.distance(c * 1000.0, GridInterpolation::Trilinear) * 1e-3 + rho + margin_m);
-    if (cache) {
-      cache->slack_m[k] = slack;
-      cache->centre_m[k] = c;
+    // A proof worn to half its slack is renewed, so that the clearance stays of the order of
+    // the part's real distance to the wall.
+    double slack = -1.0;
+    if (cache && cache->slack_m[k] > 0.0) slack = cache->slack_m[k] - (c - cache->centre_m[k]).norm();
+    if (!(slack > 0.5 * (cache ? cache->slack_m[k] : 0.0))) {
+      ++s.grid_samples;
+      slack = -(grid.distance(c * 1000.0, GridInterpolation::Trilinear) * 1e-3 + rho + margin_m);
+      if (cache) {
+        cache->slack_m[k] = slack;
+        cache->centre_m[k] = c;
+      }
     }
-    return slack > 0.0;
+    const double bound = std::max(behind, slack);
+    if (bound > 0.0) clearance = std::min(clearance, bound);
+    return bound > 0.0;
   };
   const std::size_t n = points.size();
   int link_body = -1;
@@ -193,12 +219,14 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
         i = end;
         continue;
       }
-      for (; i < end; ++i) add_point_force(model, data, grid, points[i], params, s);
+      for (; i < end; ++i)
+        clearance = std::min(clearance, add_point_force(model, data, grid, points[i], params, s));
     } else {
-      add_point_force(model, data, grid, first, params, s);
+      clearance = std::min(clearance, add_point_force(model, data, grid, first, params, s));
       ++i;
     }
   }
+  s.clearance_m = clearance;
 }
 
 }  // namespace endoproto::sim

@@ -80,6 +80,10 @@ struct ContactSummary {
   // of the lumen (from the link into the wall): what a force sensor on the link reads.
   std::vector<Vec3> body_normal_force_local_N;
   long grid_samples = 0;  // samples taken by the last call (broad and narrow phase)
+  // A lower bound (m) on how far any interaction point may move before it can touch the duct's
+  // wall or the introducer's: the smallest slack of the broad phase's proofs; 0 when a point
+  // went to the narrow phase (or without the broad phase), infinity without points.
+  double clearance_m = 0.0;
   // The introducer's share, kept apart from the figures above, which are the duct wall's (what
   // the patient feels and the sensors read): sum of its normal forces and its deepest delta.
   double introducer_normal_force_N = 0.0;

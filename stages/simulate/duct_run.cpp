@@ -125,12 +125,15 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
           std::max(r.max_centreline_deviation_mm, distance_to_centreline_mm(centreline, p_mm));
     }
   };
-  for (long k = 1; k <= total; ++k) {
-    if (follow && (k - 1) % control_every == 0) {
+  // k counts steps of dt: the controllers act every control_every of them and the samples are
+  // taken every `every`; a quiet step (SimulationOptions::quiet_step_s) never crosses either.
+  const bool controlled = follow || agents;
+  for (long k = 0; k < total;) {
+    if (follow && k % control_every == 0) {
       follow_orders(sim.model(), path, sim.q()[0], orders);
       sim.set_joint_orders(orders);
     }
-    if (agents && (k - 1) % control_every == 0) {
+    if (agents && k % control_every == 0) {
       // The sensors read the contact of the last step (none before the first one).
       agents_controller.update(sim.contact().body_normal_force_local_N, sim.q(),
                                static_cast<double>(control_every) * dt, orders, engaged);
@@ -142,10 +145,20 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
         if (past_entry_m(cp, d.world_p[b]) < 0.0) engaged[static_cast<size_t>(b)] = 0;
       sim.set_joint_orders(orders, engaged);
     }
-    sim.step();
+    long next = std::min(total, (k / every + 1) * every);
+    if (controlled) next = std::min(next, (k / control_every + 1) * control_every);
+    if (o.depth_mm) {
+      // The run stops within a step of dt past the depth, as with fixed steps.
+      const double per_step_mm = std::abs(sim.qd()[0]) * 1e3 * dt;
+      const double left_mm = *o.depth_mm - sim.q()[0] * 1e3;
+      if (per_step_mm > 0.0 && left_mm < static_cast<double>(next - k) * per_step_mm)
+        next = k + std::max(1L, static_cast<long>(std::floor(left_mm / per_step_mm)));
+    }
+    const long m = sim.advance(static_cast<int>(std::min<long>(next - k, 1L << 20)));
+    k += m;
     const ContactSummary& c = sim.contact();
     r.max_contact_force_N = std::max(r.max_contact_force_N, c.total_normal_force_N);
-    r.contact_impulse_Ns += c.total_normal_force_N * dt;
+    r.contact_impulse_Ns += c.total_normal_force_N * dt * static_cast<double>(m);
     r.max_penetration_mm = std::max(r.max_penetration_mm, c.max_penetration_m * 1e3);
     r.max_self_overlap_mm = std::max(r.max_self_overlap_mm, sim.self_contact().max_overlap_m * 1e3);
     if (k == 1 || k % every == 0) sample();

@@ -82,6 +82,7 @@ int main(int argc, char** argv) {
   std::string grid_path, centreline_path, design_path, controller = "passive", out_path, report_path;
   std::string integrator, centreline_frame = "lps", target, frames;
   double duration = 0.0, dt = 0.0, sample_period = 0.0;
+  std::optional<double> quiet_step;
   std::optional<double> insertion_speed, depth, step_order;
   int seed = 0;
   app.add_option("--grid", grid_path, "Signed distance grid (.mha .mhd .nrrd .nhdr), mm, negative in the lumen");
@@ -104,6 +105,10 @@ int main(int argc, char** argv) {
                  "stable on undamped modes, keeps the lightly damped oscillations of Figure 4) | rk2 | "
                  "semi-implicit (first order, implicit joint damping only)")
       ->check(CLI::IsMember({"rk2", "rk4", "semi-implicit", "implicit"}));
+  app.add_option("--quiet-step", quiet_step,
+                 "Implicit in a duct: the longest step, s, while no joint is driven, no point or link "
+                 "pair is in contact or near it and the motion is smooth (a whole number of --dt; "
+                 "default 2.5e-3; 0: every step is --dt)");
   app.add_option("--seed", seed, "Random seed (the simulation is deterministic; kept for scripts)");
   app.add_option("--sample-period", sample_period, "Trajectory sampling period, s (default 0.01, 0.001 with --step-order)");
   app.add_option("--out", out_path, "Trajectory output: .csv, or .vtp (every sample in one polydata, with the links' geometry)")->required();
@@ -119,6 +124,8 @@ int main(int argc, char** argv) {
       fail(out_path, "--out", "the trajectory is written as .csv or .vtp");
     if (!target.empty()) fail(target, "--target", "target points are not implemented; use --depth");
     if (!(dt >= 0.0) || !std::isfinite(dt)) fail("--dt", "value", "must be a finite positive step");
+    if (quiet_step && (!(*quiet_step >= 0.0) || !std::isfinite(*quiet_step) || *quiet_step > 1.0))
+      fail("--quiet-step", "value", "must be a finite step between 0 and 1 s");
     const std::optional<std::filesystem::path> report =
         report_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(report_path);
     const ChainDesign design = read_chain_design(design_path);
@@ -186,6 +193,9 @@ int main(int argc, char** argv) {
     o.sim.grid = &grid;
     o.sim.integrator = integ;
     o.sim.dt_s = dt > 0 ? dt : stable_time_step(model, true, integ);
+    o.sim.quiet_step_s = quiet_step                      ? *quiet_step
+                         : integ == Integrator::Implicit ? quiet_time_step(model)
+                                                         : 0.0;
     o.sim.base = BaseDrive::Speed;
     o.controller = controller == "follow"   ? ControllerType::Follow
                    : controller == "agents" ? ControllerType::Agents
@@ -200,6 +210,7 @@ int main(int argc, char** argv) {
     j["controller"] = controller_name(o.controller);
     j["dt_s"] = o.sim.dt_s;
     j["integrator"] = integrator;
+    j["quiet_step_s"] = o.sim.quiet_step_s;
     j["simulated_time_s"] = r.simulated_time_s;
     j["wall_time_s"] = wall;
     j["real_time_factor"] = r.simulated_time_s / wall;

@@ -123,11 +123,13 @@ void SelfCollision::accumulate(const ChainModel& model, ChainData& data, SelfCol
         // it cannot bring into reach are skipped unseen: a few tests per link instead of N.
         double slack = std::sqrt(gap2) - reach;
         while (j < m.n && slack > m.length[j + 1]) slack -= m.length[++j];
+        s.clearance_m = std::min(s.clearance_m, slack);
         continue;
       }
       ++s.narrow_phase_pairs;
       Vec3 pi, pj;
       const double d = m.distance(data, i, j, pi, pj);
+      s.clearance_m = std::min(s.clearance_m, std::max(0.0, d));
       if (!(d < 0.0)) continue;
       // Witness points: p_i = a_i + r n, p_j = a_j - r n on the axis points a_i, a_j, so
       // p_j - p_i = d n.

@@ -18,6 +18,7 @@
 // carry no net force or moment (momentum is conserved).
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -32,6 +33,10 @@ struct SelfCollisionSummary {
   double max_overlap_m = 0.0;  // deepest overlap (0 when none)
   int max_overlap_link_i = -1, max_overlap_link_j = -1;
   long narrow_phase_pairs = 0;  // pairs passed to FCL by the last call
+  // A lower bound (m) on the gap between the capsules of any pair checked, from the bounding
+  // spheres' slack and the narrow phase's distances (0 when a pair overlaps); infinity without
+  // pairs.
+  double clearance_m = std::numeric_limits<double>::infinity();
 };
 
 class SelfCollision {

@@ -63,6 +63,10 @@ Simulation::Simulation(const SimulationModel& model, const SimulationOptions& op
   joint_c_.setZero(nb_);
   rhs_.setZero(nb_);
   dv_.setZero(nb_);
+  accel_.setZero(nb_);
+  accel_last_.setZero(nb_);
+  temperature_rate_.setZero(2 * n_);
+  temperature_rate_last_.setZero(2 * n_);
   body_matrix_ = model_.chain.spatial_inertia;
   body_matrix_modified_.assign(static_cast<size_t>(nb_), 0);
   orders_.setZero(nb_);
@@ -190,11 +194,41 @@ void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd&
   ++stage_;
 }
 
-void Simulation::implicit_step() {
-  const double h = options_.dt_s;
+int Simulation::quiet_steps(int max_steps) const {
+  const double dt = options_.dt_s;
+  const int cap = std::min(max_steps, static_cast<int>(std::floor(options_.quiet_step_s / dt + 1e-9)));
+  if (cap <= 1 || rates_known_ < 2) return 1;
+  // The insertion's speed ramp is a commanded transient, stepped as the others are.
+  if (options_.base == BaseDrive::Speed && time_ < t_from_ + options_.insertion_ramp_s) return 1;
+  // A driven joint is under its servo, a digital controller sampled every dt_s.
+  if (servo_on_)
+    for (int j = 1; j <= n_; ++j)
+      if (engaged_[static_cast<size_t>(j)]) return 1;
+  if (contact_.active_points > 0 || contact_.introducer_normal_force_N > 0.0 || self_contact_.active_pairs > 0)
+    return 1;
+  double clearance = std::numeric_limits<double>::infinity();
+  if (options_.grid) clearance = contact_.clearance_m;
+  if (self_collision_) clearance = std::min(clearance, self_contact_.clearance_m);
+  // The fastest material point: |v_o| + |omega| |p| over the link, |p| <= L + r.
+  double speed = 0.0;
+  for (int b = 0; b < nb_; ++b) {
+    const double reach = model_.chain.length_m[b] + model_.chain.link_radius_m;
+    speed = std::max(speed, data_.v[b].tail<3>().norm() + data_.v[b].head<3>().norm() * reach);
+  }
+  for (int m = cap; m > 1; --m) {
+    const double h = m * dt;
+    if (speed * h > clearance) continue;
+    const double half_h2 = 0.5 * h * h;
+    if (half_h2 * accel_change_ <= options_.quiet_velocity_tolerance_rad_s &&
+        half_h2 * temperature_rate_change_ <= options_.quiet_temperature_tolerance_C)
+      return m;
+  }
+  return 1;
+}
+
+int Simulation::implicit_step(int max_steps) {
   q_ = y_.head(nb_);
   qd_ = y_.segment(nb_, nb_);
-  joint_forces(y_, rk_.k1, true);
   for (int b = 0; b < nb_; ++b) {
     data_.f_ext[b].setZero();
     if (data_.ext_linearised[b]) {
@@ -210,6 +244,10 @@ void Simulation::implicit_step() {
                               &contact_cache_);
   if (self_collision_) self_collision_->accumulate(model_.chain, data_, self_contact_);
   data_.linearise_ext = false;
+  const int m = max_steps > 1 ? quiet_steps(max_steps) : 1;
+  const double h = m * options_.dt_s;
+  update_servo(h);
+  joint_forces(y_, rk_.k1, true);
 
   // Linearly implicit Euler on the velocities: with f(q, qd) the generalised forces, K = -df/dq
   // and D = -df/dqd (their spring and damper parts),
@@ -247,11 +285,27 @@ void Simulation::implicit_step() {
   // profile (exact to O(h^4) over the half-cosine ramp, whose acceleration vanishes at both ends).
   if (prescribed) y_[0] = q_[0] + 0.5 * h * (qd_[0] + v_next);
   y_.tail(2 * n_) += h * rk_.k1.tail(2 * n_);
+
+  // The change of the accelerations and temperature rates between this step and the last, per
+  // second between their mid-points; a prescribed insertion is kinematics and left out.
+  accel_.swap(accel_last_);
+  temperature_rate_.swap(temperature_rate_last_);
+  accel_ = dv_ / h;
+  if (prescribed) accel_[0] = 0.0;
+  temperature_rate_ = rk_.k1.tail(2 * n_);
+  if (rates_known_ > 0) {
+    const double span = 0.5 * (h + h_last_);
+    accel_change_ = (accel_ - accel_last_).lpNorm<Eigen::Infinity>() / span;
+    temperature_rate_change_ =
+        n_ > 0 ? (temperature_rate_ - temperature_rate_last_).lpNorm<Eigen::Infinity>() / span : 0.0;
+  }
+  rates_known_ = std::min(rates_known_ + 1, 2);
+  h_last_ = h;
+  return m;
 }
 
-void Simulation::update_servo() {
+void Simulation::update_servo(double dt) {
   if (!servo_on_) return;
-  const double dt = options_.dt_s;
   for (int j = 1; j <= n_; ++j) {
     if (!engaged_[static_cast<size_t>(j)]) {
       power1_[j] = power2_[j] = 0.0;
@@ -288,9 +342,10 @@ void Simulation::check_state() {
   }
 }
 
-void Simulation::step() {
-  const double dt = options_.dt_s;
-  update_servo();
+int Simulation::advance(int max_steps) {
+  double dt = options_.dt_s;
+  int taken = 1;
+  if (options_.integrator != Integrator::Implicit) update_servo(dt);
   stage_ = 0;
   auto f = [this](double t, const Eigen::VectorXd& y, Eigen::VectorXd& dydt) { derivative(t, y, dydt); };
   if (options_.integrator == Integrator::RK2) {
@@ -298,7 +353,8 @@ void Simulation::step() {
   } else if (options_.integrator == Integrator::RK4) {
     rk4_step(f, time_, dt, y_, rk_);
   } else if (options_.integrator == Integrator::Implicit) {
-    implicit_step();
+    taken = implicit_step(max_steps);
+    dt *= taken;
   } else {
     derivative(time_, y_, rk_.k1, armature_.data());
     y_.segment(nb_, nb_) += dt * rk_.k1.segment(nb_, nb_);
@@ -357,6 +413,7 @@ void Simulation::step() {
     stalled_ = true;
     stall_time_ = time_;
   }
+  return taken;
 }
 
 }  // namespace endoproto::sim
@@ -394,5 +451,7 @@ double stable_time_step(const SimulationModel& model, bool with_contact, Integra
 namespace endoproto::sim {
 
 double implicit_time_step(const SimulationModel&) { return 5e-4; }
+
+double quiet_time_step(const SimulationModel&) { return 2.5e-3; }
 
 }  // namespace endoproto::sim

@@ -59,6 +59,19 @@
 // within 0.05 to 1.1 degrees, forces 0.01 to 79 %), but at 1e-3 s no better than this scheme
 // at 5e-4 s (peak forces up to 112 %), so it would not buy the larger step. The lightly damped
 // oscillations of the Figure 4 experiment are damped by the scheme; --step-order keeps RK4.
+// Quiet steps (quiet_step_s, advance()): where nothing is near a wall or another link, no joint
+// is driven and the accelerations change slowly, a step may span several dt_s. The broad
+// phases' clearance (ContactSummary::clearance_m, SelfCollisionSummary::clearance_m) bounds how
+// far any point may move before it can touch; a long step is taken only if the fastest
+// material point covers less than that, so contact always begins within a step of dt_s. The
+// error bounds compare 1/2 h^2 times the change of the accelerations (and temperature rates)
+// over the last two steps with quiet_velocity_tolerance_rad_s (and _temperature_tolerance_C).
+// The insertion's speed ramp and a driven joint (its servo samples every dt_s) take steps of
+// dt_s. Measured by scripts/study-step with quiet steps of up to 2.5e-3 s (the duct runs'
+// default, quiet_time_step) and 4e-3 s: every figure of every case and controller is the fixed
+// steps' to the four digits printed (the passive pushes' peak force to 1e-10 relative). The
+// benchmark's passive push takes 2568 steps instead of 5000 at 2.5e-3 s (2422 at 4e-3 s);
+// follow and agents drive their joints and gain nothing.
 // Link-versus-link collision (self_collision.hpp) adds its pair forces when the model enables it.
 // Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
 // max_speed_m_s, a contact point deeper than the link radius, two links overlapping by more than
@@ -100,6 +113,14 @@ struct SimulationOptions {
   double max_insertion_force_N = std::numeric_limits<double>::infinity();  // Speed: stall above
   const DistanceGrid* grid = nullptr;  // no contact when null; must outlive the Simulation
   double max_speed_m_s = 10.0;         // energy blow-up bound
+  // Implicit only: the longest step (s, a whole number of dt_s) that advance() may take while
+  // the chain is quiet (see advance()); at most dt_s: every step is dt_s.
+  double quiet_step_s = 0.0;
+  // Quiet steps' local error bounds: 1/2 h^2 times the rate of change of the joint
+  // accelerations (rad/s) and of the springs' temperature rates (C), both estimated from the
+  // last two steps.
+  double quiet_velocity_tolerance_rad_s = 1e-4;
+  double quiet_temperature_tolerance_C = 1e-2;
 };
 
 class SimulationError : public std::runtime_error {
@@ -129,7 +150,16 @@ class Simulation {
   void set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd);
 
   // One step of options.dt_s. Throws SimulationError on divergence.
-  void step();
+  void step() { advance(1); }
+  // One step of m * options.dt_s, 1 <= m <= max_steps, and returns m. m > 1 only with the
+  // implicit integrator and a quiet_step_s above dt_s, when the chain is quiet at the step's
+  // start: no joint driven by its servo (a digital controller, sampled every dt_s); no point or
+  // link pair in contact, and every point and link pair farther from a wall or another link
+  // (the broad phases' clearance) than the fastest material point of the chain would move over
+  // the step; and the step's local error estimates (see quiet_velocity_tolerance_rad_s) within
+  // their bounds. Callers that sample or control at fixed times pass the number of dt_s steps
+  // left to the next one.
+  int advance(int max_steps);
 
   const SimulationModel& model() const { return model_; }
   const SimulationOptions& options() const { return options_; }
@@ -160,8 +190,11 @@ class Simulation {
   // `linearise`, each joint's stiffness -dtau/dtheta and damping -dtau/dtheta_dot into
   // joint_k_ and joint_c_ (the SMA springs' temperature dependence left explicit).
   void joint_forces(const Eigen::VectorXd& y, Eigen::VectorXd& dydt, bool linearise);
-  void implicit_step();
-  void update_servo();
+  // Returns the number of dt_s steps taken.
+  int implicit_step(int max_steps);
+  // The step multiple the quiet test allows (1 when the chain is not quiet).
+  int quiet_steps(int max_steps) const;
+  void update_servo(double dt);
   void check_state();
   double speed_command(double t, double* accel) const;
 
@@ -175,6 +208,12 @@ class Simulation {
   Eigen::VectorXd q_, qd_, tau_;  // stage scratch
   std::vector<double> armature_;   // N + 1: h * joint damping (SemiImplicit), h c + h^2 k (Implicit)
   Eigen::VectorXd joint_k_, joint_c_, rhs_, dv_;  // N + 1, Implicit
+  // Implicit: the last two steps' accelerations (N + 1) and temperature rates (2 N), their
+  // sizes, and how fast they changed (per s) between the two; `rates_known_` counts the steps
+  // that filled them (2: both known).
+  Eigen::VectorXd accel_, accel_last_, temperature_rate_, temperature_rate_last_;
+  double h_last_ = 0.0, accel_change_ = 0.0, temperature_rate_change_ = 0.0;
+  int rates_known_ = 0;
   std::vector<Mat6> body_matrix_;                       // N + 1, Implicit: I + h D + h^2 K
   std::vector<char> body_matrix_modified_;              // N + 1: body_matrix_ differs from I
   std::vector<SmaPhaseState> phase1_, phase2_;  // N + 1
@@ -210,5 +249,10 @@ double stable_time_step(const SimulationModel& model, bool with_contact,
                         Integrator integrator = Integrator::RK4);
 // The Implicit integrator's step, set by accuracy rather than stability: 5e-4 s.
 double implicit_time_step(const SimulationModel& model);
+// The duct runs' quiet step (SimulationOptions::quiet_step_s) with the Implicit integrator:
+// 2.5e-3 s, five implicit steps, which divides the controllers' period (5 ms) and the samples'
+// (10 ms). Measured by scripts/study-step: the sample cases' and the benchmark's runs keep the
+// figures of fixed steps (see simulator.hpp's Implicit notes).
+double quiet_time_step(const SimulationModel& model);
 
 }  // namespace endoproto::sim

@@ -55,8 +55,8 @@ RunFigures run_once(const bench::BenchCase& c, const SimulationOptions& so, doub
   const auto t0 = Clock::now();
   const double c0 = cpu_s();
   try {
-    for (long k = 0; k < total; ++k) {
-      sim.step();
+    for (long k = 0; k < total;) {
+      k += sim.advance(static_cast<int>(std::min<long>(total - k, 1L << 20)));
       const ContactSummary& cs = sim.contact();
       active += cs.active_points;
       samples += static_cast<double>(cs.grid_samples);
@@ -97,7 +97,7 @@ json kernel_profile(const bench::BenchCase& c, const SimulationOptions& so, doub
   sim.set_passive();
   const long total = std::lround(duration_s / so.dt_s);
   try {
-    for (long k = 0; k < total; ++k) sim.step();
+    for (long k = 0; k < total;) k += sim.advance(static_cast<int>(std::min<long>(total - k, 1L << 20)));
   } catch (const SimulationError&) {
   }
   const ChainModel& m = sim.model().chain;
@@ -143,6 +143,9 @@ int main(int argc, char** argv) {
   app.add_option("--dt", dt, "Step, s (default: stable_time_step of the model with contact)");
   app.add_option("--integrator", integrator, "rk4 | rk2 | semi-implicit | implicit")->capture_default_str();
   app.add_option("--repeat", repeat, "Runs per case; the fastest counts")->capture_default_str();
+  double quiet_step = 0.0;
+  app.add_option("--quiet-step", quiet_step, "Implicit: the longest step while the chain is quiet, s (0: every step --dt)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     const auto fr = parse_frame(frame);
@@ -153,6 +156,7 @@ int main(int argc, char** argv) {
     if (!integ) throw std::runtime_error("--integrator: rk4, rk2, semi-implicit or implicit");
     so.integrator = *integ;
     so.dt_s = dt > 0 ? dt : stable_time_step(c.model, true, so.integrator);
+    so.quiet_step_s = quiet_step;
     so.base = BaseDrive::Speed;
     so.insertion_speed_m_s = speed_mm_s * 1e-3;
     so.max_insertion_force_N = c.model.max_insertion_force_N;
@@ -160,6 +164,7 @@ int main(int argc, char** argv) {
     out["links"] = c.model.chain.n_links;
     out["dt_s"] = so.dt_s;
     out["integrator"] = integrator;
+    out["quiet_step_s"] = quiet_step;
     out["insertion_speed_mm_s"] = speed_mm_s;
     out["duration_s"] = duration;
     out["entry_mm"] = {c.entry.source_mm.x(), c.entry.source_mm.y(), c.entry.source_mm.z()};
