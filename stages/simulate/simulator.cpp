@@ -97,12 +97,14 @@ void Simulation::set_joint_orders(const Eigen::VectorXd& orders_rad, const std::
 
 void Simulation::set_passive() {
   servo_on_ = false;
+  rates_known_ = 0;  // the heating stops: the rates' history no longer applies
   power1_.setZero();
   power2_.setZero();
   integral_.setZero();
 }
 
 void Simulation::set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
+  rates_known_ = 0;
   y_.head(nb_) = q;
   y_.segment(nb_, nb_) = qd;
   v_from_ = v_to_ = qd[0];

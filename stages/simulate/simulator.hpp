@@ -117,8 +117,9 @@ struct SimulationOptions {
   // the chain is quiet (see advance()); at most dt_s: every step is dt_s.
   double quiet_step_s = 0.0;
   // Quiet steps' local error bounds: 1/2 h^2 times the rate of change of the joint
-  // accelerations (rad/s) and of the springs' temperature rates (C), both estimated from the
-  // last two steps.
+  // accelerations (rad/s; m/s for an insertion pushed by a force) and of the springs'
+  // temperature rates (C), both estimated from the last two steps (none after set_state or
+  // set_passive).
   double quiet_velocity_tolerance_rad_s = 1e-4;
   double quiet_temperature_tolerance_C = 1e-2;
 };
