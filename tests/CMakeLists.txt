@@ -3,10 +3,24 @@
 set(ENDOPROTO_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder holding vmtk-aorta/ (read-only real data)")
 
+# Every suite reuses one precompiled header of GoogleTest, Eigen and the standard library: most
+# of a test's compile time goes into parsing them. The header is built by an executable (a test
+# program with no test) so that its code model (-fPIE) and definitions are the suites' own.
+add_executable(endoproto_test_pch support/precompiled.cpp)
+target_link_libraries(endoproto_test_pch PRIVATE GTest::gtest_main Eigen3::Eigen)
+target_compile_definitions(endoproto_test_pch PRIVATE
+  ENDOPROTO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  ENDOPROTO_SHARED_DATA="${ENDOPROTO_SHARED_DATA_DIR}"
+  ENDOPROTO_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+target_precompile_headers(endoproto_test_pch PRIVATE
+  <gtest/gtest.h> <Eigen/Core> <Eigen/Geometry> <algorithm> <cmath> <cstdio> <cstdlib> <filesystem>
+  <fstream> <functional> <map> <numbers> <optional> <random> <sstream> <string> <vector>)
+
 function(endoproto_gtest source)
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARGN})
+  target_precompile_headers(${name} REUSE_FROM endoproto_test_pch)
+  target_link_libraries(${name} PRIVATE GTest::gtest_main Eigen3::Eigen ${ARGN})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     ENDOPROTO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
