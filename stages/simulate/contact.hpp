@@ -94,8 +94,10 @@ struct ContactSummary {
 // Broad-phase memory across calls, one per simulation: for each link sphere and ring sphere,
 // the centre where one sample last proved it clear and the slack it had then,
 // -(phi(c) + rho + margin). A later call skips the sample while the centre has moved less than
-// that slack: the true distance is 1-Lipschitz, so the proof still holds with the same margin.
-// The forces are those of the uncached broad phase; only the samples taken differ.
+// half that slack: the true distance is 1-Lipschitz, so the proof still holds with the same
+// margin, and renewing it at half its slack keeps the clearance it reports (clearance_m) of
+// the order of the true distance. The forces are those of the uncached broad phase; only the
+// samples taken differ.
 struct ContactCache {
   std::vector<Vec3> centre_m;   // world, m
   std::vector<double> slack_m;  // <= 0: nothing proved
