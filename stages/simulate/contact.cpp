@@ -53,6 +53,14 @@ double add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& g
     n_out = r / rn;
     delta = rn - params.introducer_radius_m;
   } else {
+    // With the broad phase, a point's own trilinear sample, a few times cheaper than the
+    // Catmull-Rom one, proves it clear by the same margin as a ring's (most points of a ring
+    // that meets the narrow phase face away from the wall).
+    if (params.broad_phase && params.interpolation == GridInterpolation::CatmullRom) {
+      ++s.grid_samples;
+      const double d = grid.distance(p_world * 1000.0, GridInterpolation::Trilinear) + params.broad_phase_margin_mm;
+      if (d < 0.0) return -1e-3 * d;
+    }
     ++s.grid_samples;
     const DistanceSample g = grid.sample(p_world * 1000.0, params.interpolation);
     if (!(g.distance_mm > 0.0)) return -0.5e-3 * g.distance_mm;
