@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
   app.add_option("--quiet-step", quiet_step,
                  "Implicit in a duct: the longest step, s, while no joint is driven, no point or link "
                  "pair is in contact or near it and the motion is smooth (a whole number of --dt; "
-                 "default 2.5e-3; 0: every step is --dt)");
+                 "default 5e-3, the controllers' period; 0: every step is --dt)");
   app.add_option("--seed", seed, "Random seed (the simulation is deterministic; kept for scripts)");
   app.add_option("--sample-period", sample_period, "Trajectory sampling period, s (default 0.01, 0.001 with --step-order)");
   app.add_option("--out", out_path, "Trajectory output: .csv, or .vtp (every sample in one polydata, with the links' geometry)")->required();

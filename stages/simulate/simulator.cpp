@@ -454,6 +454,6 @@ namespace endoproto::sim {
 
 double implicit_time_step(const SimulationModel&) { return 5e-4; }
 
-double quiet_time_step(const SimulationModel&) { return 2.5e-3; }
+double quiet_time_step(const SimulationModel&) { return 5e-3; }
 
 }  // namespace endoproto::sim

@@ -67,10 +67,11 @@
 // error bounds compare 1/2 h^2 times the change of the accelerations (and temperature rates)
 // over the last two steps with quiet_velocity_tolerance_rad_s (and _temperature_tolerance_C).
 // The insertion's speed ramp and a driven joint (its servo samples every dt_s) take steps of
-// dt_s. Measured by scripts/study-step with quiet steps of up to 2.5e-3 s (the duct runs'
-// default, quiet_time_step) and 4e-3 s: every figure of every case and controller is the fixed
-// steps' to the four digits printed (the passive pushes' peak force to 1e-10 relative). The
-// benchmark's passive push takes 2568 steps instead of 5000 at 2.5e-3 s (2422 at 4e-3 s);
+// dt_s. Measured by scripts/study-step with quiet steps of up to 2.5e-3, 4e-3 and 5e-3 s (the
+// duct runs' default, quiet_time_step): every figure of every case and controller is the fixed
+// steps' to the four digits printed (the passive pushes' peak force to 1e-10 relative), but
+// one: the aorta passive run's deviation from the centreline, 5.57 % off RK4 instead of 5.62 %.
+// The benchmark's passive push takes 2319 steps instead of 5000 at 5e-3 s (2583 at 2.5e-3 s);
 // follow and agents drive their joints and gain nothing.
 // Link-versus-link collision (self_collision.hpp) adds its pair forces when the model enables it.
 // Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
@@ -251,9 +252,9 @@ double stable_time_step(const SimulationModel& model, bool with_contact,
 // The Implicit integrator's step, set by accuracy rather than stability: 5e-4 s.
 double implicit_time_step(const SimulationModel& model);
 // The duct runs' quiet step (SimulationOptions::quiet_step_s) with the Implicit integrator:
-// 2.5e-3 s, five implicit steps, which divides the controllers' period (5 ms) and the samples'
-// (10 ms). Measured by scripts/study-step: the sample cases' and the benchmark's runs keep the
-// figures of fixed steps (see simulator.hpp's Implicit notes).
+// 5e-3 s, ten implicit steps: the controllers' period, half the samples' (10 ms). Measured by
+// scripts/study-step: the sample cases' and the benchmark's runs keep the figures of fixed
+// steps (see the Implicit notes above).
 double quiet_time_step(const SimulationModel& model);
 
 }  // namespace endoproto::sim
