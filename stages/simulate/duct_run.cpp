@@ -154,7 +154,7 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
       if (per_step_mm > 0.0 && left_mm < static_cast<double>(next - k) * per_step_mm)
         next = k + std::max(1L, static_cast<long>(std::floor(left_mm / per_step_mm)));
     }
-    const long m = sim.advance(static_cast<int>(std::min<long>(next - k, 1L << 20)));
+    const long m = sim.advance(next - k);
     k += m;
     const ContactSummary& c = sim.contact();
     r.max_contact_force_N = std::max(r.max_contact_force_N, c.total_normal_force_N);

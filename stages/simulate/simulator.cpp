@@ -289,7 +289,9 @@ int Simulation::implicit_step(int max_steps) {
   y_.tail(2 * n_) += h * rk_.k1.tail(2 * n_);
 
   // The change of the accelerations and temperature rates between this step and the last, per
-  // second between their mid-points; a prescribed insertion is kinematics and left out.
+  // second between their mid-points, for the quiet test; a prescribed insertion is kinematics
+  // and left out.
+  if (!(options_.quiet_step_s > options_.dt_s)) return m;
   accel_.swap(accel_last_);
   temperature_rate_.swap(temperature_rate_last_);
   accel_ = dv_ / h;
@@ -344,7 +346,7 @@ void Simulation::check_state() {
   }
 }
 
-int Simulation::advance(int max_steps) {
+int Simulation::advance(long max_steps) {
   double dt = options_.dt_s;
   int taken = 1;
   if (options_.integrator != Integrator::Implicit) update_servo(dt);
@@ -355,7 +357,7 @@ int Simulation::advance(int max_steps) {
   } else if (options_.integrator == Integrator::RK4) {
     rk4_step(f, time_, dt, y_, rk_);
   } else if (options_.integrator == Integrator::Implicit) {
-    taken = implicit_step(max_steps);
+    taken = implicit_step(static_cast<int>(std::clamp(max_steps, 1L, 1L << 20)));
     dt *= taken;
   } else {
     derivative(time_, y_, rk_.k1, armature_.data());

@@ -161,7 +161,7 @@ class Simulation {
   // the step; and the step's local error estimates (see quiet_velocity_tolerance_rad_s) within
   // their bounds. Callers that sample or control at fixed times pass the number of dt_s steps
   // left to the next one.
-  int advance(int max_steps);
+  int advance(long max_steps);
 
   const SimulationModel& model() const { return model_; }
   const SimulationOptions& options() const { return options_; }

@@ -56,7 +56,7 @@ RunFigures run_once(const bench::BenchCase& c, const SimulationOptions& so, doub
   const double c0 = cpu_s();
   try {
     for (long k = 0; k < total;) {
-      k += sim.advance(static_cast<int>(std::min<long>(total - k, 1L << 20)));
+      k += sim.advance(total - k);
       const ContactSummary& cs = sim.contact();
       active += cs.active_points;
       samples += static_cast<double>(cs.grid_samples);
@@ -97,7 +97,7 @@ json kernel_profile(const bench::BenchCase& c, const SimulationOptions& so, doub
   sim.set_passive();
   const long total = std::lround(duration_s / so.dt_s);
   try {
-    for (long k = 0; k < total;) k += sim.advance(static_cast<int>(std::min<long>(total - k, 1L << 20)));
+    for (long k = 0; k < total;) k += sim.advance(total - k);
   } catch (const SimulationError&) {
   }
   const ChainModel& m = sim.model().chain;

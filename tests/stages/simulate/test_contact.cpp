@@ -5,26 +5,16 @@
 
 #include "stages/simulate/contact.hpp"
 #include "stages/simulate/dynamics.hpp"
+#include "tests/support/plane_grid.hpp"
 
 using namespace endoproto;
 using namespace endoproto::sim;
 
 namespace {
 
-// phi(x) = x - wall_mm: the lumen is x < wall, the tissue beyond. Linear, so both interpolants
-// reproduce it exactly.
+// phi(x) = x - wall_mm: the lumen is x < wall, the tissue beyond.
 DistanceGrid plane_grid(double wall_mm) {
-  DistanceGrid g;
-  g.geometry.size = {41, 41, 61};
-  g.geometry.spacing_mm = {0.5, 0.5, 0.5};
-  g.geometry.origin_mm = {-10, -10, -5};
-  g.distance_mm.resize(static_cast<size_t>(g.geometry.voxel_count()));
-  for (std::int64_t k = 0; k < 61; ++k)
-    for (std::int64_t j = 0; j < 41; ++j)
-      for (std::int64_t i = 0; i < 41; ++i)
-        g.distance_mm[static_cast<size_t>(g.geometry.linear_index(i, j, k))] =
-            static_cast<float>(g.geometry.world_from_index(Eigen::Vector3d(i, j, k)).x() - wall_mm);
-  return g;
+  return endoproto::testing::plane_grid(Eigen::Vector3d::UnitX(), wall_mm, {41, 41, 61}, {0.5, 0.5, 0.5}, {-10, -10, -5});
 }
 
 }  // namespace

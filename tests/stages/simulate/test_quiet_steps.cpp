@@ -11,26 +11,17 @@
 #include "stages/simulate/contact.hpp"
 #include "stages/simulate/dynamics.hpp"
 #include "stages/simulate/simulator.hpp"
+#include "tests/support/plane_grid.hpp"
 
 using namespace endoproto;
 using namespace endoproto::sim;
 
 namespace {
 
-// phi(x) = x - wall_mm: the lumen is x < wall. Linear, so both interpolants reproduce it
-// exactly and the distance of a point to the wall is wall - x.
+// phi(x) = x - wall_mm: the lumen is x < wall; exact in both interpolants, so the distance of a
+// point to the wall is wall - x.
 DistanceGrid plane_grid(double wall_mm) {
-  DistanceGrid g;
-  g.geometry.size = {81, 41, 81};
-  g.geometry.spacing_mm = {0.5, 1.0, 1.0};
-  g.geometry.origin_mm = {-20, -20, -20};
-  g.distance_mm.resize(static_cast<size_t>(g.geometry.voxel_count()));
-  for (std::int64_t k = 0; k < g.geometry.size[2]; ++k)
-    for (std::int64_t j = 0; j < g.geometry.size[1]; ++j)
-      for (std::int64_t i = 0; i < g.geometry.size[0]; ++i)
-        g.distance_mm[static_cast<size_t>(g.geometry.linear_index(i, j, k))] =
-            static_cast<float>(g.geometry.world_from_index(Eigen::Vector3d(i, j, k)).x() - wall_mm);
-  return g;
+  return endoproto::testing::plane_grid(Eigen::Vector3d::UnitX(), wall_mm, {81, 41, 81}, {0.5, 1.0, 1.0}, {-20, -20, -20});
 }
 
 ChainDesign design(int links) {

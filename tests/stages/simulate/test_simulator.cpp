@@ -8,6 +8,7 @@
 
 #include "stages/simulate/simulator.hpp"
 #include "tests/support/allocation_counter.hpp"
+#include "tests/support/plane_grid.hpp"
 
 using namespace endoproto;
 using namespace endoproto::sim;
@@ -22,20 +23,9 @@ ChainDesign design(int links) {
   return d;
 }
 
-// phi = -z (mm): tissue below the plane z = 0, lumen above. Linear, so both interpolants
-// reproduce it exactly away from the grid's border.
+// phi = -z (mm): tissue below the plane z = 0, lumen above.
 DistanceGrid floor_grid(std::int64_t nz = 41) {
-  DistanceGrid g;
-  g.geometry.size = {21, 21, nz};
-  g.geometry.spacing_mm = {1.0, 1.0, 1.0};
-  g.geometry.origin_mm = {-10, -10, -10};
-  g.distance_mm.resize(static_cast<size_t>(g.geometry.voxel_count()));
-  for (std::int64_t k = 0; k < nz; ++k)
-    for (std::int64_t j = 0; j < 21; ++j)
-      for (std::int64_t i = 0; i < 21; ++i)
-        g.distance_mm[static_cast<size_t>(g.geometry.linear_index(i, j, k))] =
-            static_cast<float>(-g.geometry.world_from_index(Eigen::Vector3d(i, j, k)).z());
-  return g;
+  return endoproto::testing::plane_grid(-Eigen::Vector3d::UnitZ(), 0.0, {21, 21, nz}, {1.0, 1.0, 1.0}, {-10, -10, -10});
 }
 
 }  // namespace
