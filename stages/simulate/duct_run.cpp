@@ -7,6 +7,7 @@
 
 #include "formats/error.hpp"
 #include "stages/simulate/agents.hpp"
+#include "stages/simulate/dynamics.hpp"
 
 namespace endoproto::sim {
 
@@ -101,7 +102,8 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
   DuctPath path;
   Eigen::VectorXd orders = Eigen::VectorXd::Zero(N + 1);
   if (follow) {
-    path = farthest_path(centreline, &entry.tangent);
+    path = o.target_mm ? path_to_point(centreline, *o.target_mm, &entry.tangent)
+                       : farthest_path(centreline, &entry.tangent);
     blend_path_start(path, entry.tangent, entry.start_span_mm);
   }
   const long control_every = std::max(1L, std::lround(o.control_period_s / o.sim.dt_s));
@@ -125,6 +127,14 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
           std::max(r.max_centreline_deviation_mm, distance_to_centreline_mm(centreline, p_mm));
     }
   };
+  // With a target, how far the head's tip is from the target's ball, mm, at the current state
+  // (the simulation's kinematics are those of the last step's start).
+  ChainData tip(sim.model().chain);
+  auto tip_gap_mm = [&] {
+    forward_kinematics(sim.model().chain, tip, sim.q(), sim.qd());
+    const Vec3 tip_mm = (tip.world_p[N] + tip.world_R[N].col(2) * sim.model().chain.length_m[N]) * 1e3;
+    return (tip_mm - *o.target_mm).norm() - o.target_radius_mm;
+  };
   // k counts steps of dt: the controllers act every control_every of them and the samples are
   // taken every `every`; a quiet step (SimulationOptions::quiet_step_s) never crosses either.
   const bool controlled = follow || agents;
@@ -147,6 +157,7 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
     }
     long next = std::min(total, (k / every + 1) * every);
     if (controlled) next = std::min(next, (k / control_every + 1) * control_every);
+    if (o.target_mm && tip_gap_mm() < kTargetApproachMm) next = k + 1;
     if (o.depth_mm) {
       // The run stops within a step of dt past the depth, as with fixed steps.
       const double per_step_mm = std::abs(sim.qd()[0]) * 1e3 * dt;
@@ -162,6 +173,15 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
     r.max_penetration_mm = std::max(r.max_penetration_mm, c.max_penetration_m * 1e3);
     r.max_self_overlap_mm = std::max(r.max_self_overlap_mm, sim.self_contact().max_overlap_m * 1e3);
     if (k == 1 || k % every == 0) sample();
+    if (o.target_mm) {
+      const double gap = tip_gap_mm();
+      r.closest_approach_mm = std::min(r.closest_approach_mm, gap + o.target_radius_mm);
+      if (gap <= 0.0) {
+        r.reached_target = true;
+        r.time_to_target_s = sim.time_s();
+        break;
+      }
+    }
     if (o.depth_mm && sim.q()[0] * 1e3 >= *o.depth_mm) {
       r.reached_target = true;
       r.time_to_target_s = sim.time_s();

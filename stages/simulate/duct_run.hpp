@@ -8,6 +8,7 @@
 // (the patient's orientation on the table is not part of the grid).
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <string>
 
@@ -35,6 +36,9 @@ struct DuctEntry {
 };
 
 inline constexpr double kEntryClearanceMarginMm = 0.5;
+// Within this distance (mm) of a target's ball a duct run steps by dt, so that it stops within
+// a step of dt of reaching it, as at a depth.
+inline constexpr double kTargetApproachMm = 1.0;
 // Radial play of the chain in the introducer's bore, mm: a sliding fit, tight enough that a
 // 6 mm link tilts by under 5 degrees in it.
 inline constexpr double kIntroducerClearanceMm = 0.25;
@@ -66,6 +70,10 @@ struct DuctRunOptions {
   SimulationOptions sim;           // grid, dt, integrator, base drive filled by the caller
   double duration_s = 10.0;
   std::optional<double> depth_mm;  // stop once the insertion reaches it
+  // Or stop once the head's tip (the distal end of link N's axis) comes within
+  // target_radius_mm of target_mm (LPS); follow then plans along path_to_point's path.
+  std::optional<Eigen::Vector3d> target_mm;
+  double target_radius_mm = 0.0;
   double sample_period_s = 0.01;
   // Passive (no power), Follow (orders from follow_orders on the farthest path) or Agents (orders
   // from AgentsController on the links' sensed contact forces, no knowledge of the duct; the
@@ -81,6 +89,8 @@ struct DuctRunResult {
   double reached_depth_mm = 0.0;
   bool reached_target = false;
   std::optional<double> time_to_target_s;
+  // With a target: the smallest distance of the head's tip to it over the run, mm.
+  double closest_approach_mm = std::numeric_limits<double>::infinity();
   bool stalled = false;
   double stall_time_s = -1.0;
   double max_contact_force_N = 0.0;   // largest total normal force over the run

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 
@@ -38,6 +39,38 @@ static std::vector<std::size_t> branches_to(const Centreline& c, int src, std::s
   return chain;
 }
 
+// The path along `chain` (branches from the source), stopping at `end_mm` on the last branch
+// after its point `end_index` when given.
+static DuctPath path_along(const Centreline& c, const std::vector<std::size_t>& chain, std::size_t end_index,
+                           const Eigen::Vector3d* end_mm) {
+  DuctPath p;
+  double arc = 0.0;
+  auto add = [&](const Eigen::Vector3d& q) {
+    if (!p.points_mm.empty()) {
+      const double step = (q - p.points_mm.back()).norm();
+      if (step <= 1e-9) return;  // a node shared by consecutive branches
+      arc += step;
+    }
+    p.points_mm.push_back(q);
+    p.arc_mm.push_back(arc);
+  };
+  for (std::size_t k = 0; k < chain.size(); ++k) {
+    const std::vector<CentrelinePoint>& pts = c.branches[chain[k]].points;
+    const std::size_t n = k + 1 < chain.size() || !end_mm ? pts.size() : std::min(pts.size(), end_index + 1);
+    for (std::size_t i = 0; i < n; ++i) add(pts[i].position_mm);
+  }
+  if (end_mm) add(*end_mm);
+  if (p.points_mm.size() >= 2) p.entry_tangent = (p.points_mm[1] - p.points_mm[0]).normalized();
+  const Eigen::Vector3d t0 = c.branches[chain.front()].points.front().tangent;
+  if (t0.norm() > 0.5) p.entry_tangent = t0.normalized();
+  return p;
+}
+
+// Whether the path to branch b leaves the source along entry_axis (or there is no axis).
+static bool leaves_along(const Centreline& c, const std::vector<std::size_t>& to_b, const Eigen::Vector3d* entry_axis) {
+  return !entry_axis || branch_start_axis(c.branches[to_b.front()]).dot(*entry_axis) > 0.5;
+}
+
 DuctPath farthest_path(const Centreline& c, const Eigen::Vector3d* entry_axis) {
   const int src = c.source_node();
   if (src < 0 || c.branches.empty()) throw std::invalid_argument("centreline without a source");
@@ -46,27 +79,53 @@ DuctPath farthest_path(const Centreline& c, const Eigen::Vector3d* entry_axis) {
   for (std::size_t b = 0; b < c.branches.size(); ++b) {
     if (c.branches[b].points.empty() || !(c.branches[b].points.back().arc_mm > best_arc)) continue;
     std::vector<std::size_t> to_b = branches_to(c, src, b);
-    if (entry_axis && branch_start_axis(c.branches[to_b.front()]).dot(*entry_axis) <= 0.5) continue;
+    if (!leaves_along(c, to_b, entry_axis)) continue;
     best_arc = c.branches[b].points.back().arc_mm;
     chain = std::move(to_b);
   }
   if (chain.empty()) throw std::invalid_argument("no path leaves the source along the entry axis");
-  DuctPath p;
-  double arc = 0.0;
-  for (std::size_t b : chain)
-    for (const CentrelinePoint& q : c.branches[b].points) {
-      if (!p.points_mm.empty()) {
-        const double step = (q.position_mm - p.points_mm.back()).norm();
-        if (step <= 1e-9) continue;  // a node shared by consecutive branches
-        arc += step;
+  return path_along(c, chain, 0, nullptr);
+}
+
+DuctPath path_to_point(const Centreline& c, const Eigen::Vector3d& target_mm, const Eigen::Vector3d* entry_axis,
+                       double* distance_mm) {
+  const int src = c.source_node();
+  if (src < 0 || c.branches.empty()) throw std::invalid_argument("centreline without a source");
+  std::vector<std::size_t> chain;
+  std::size_t best_index = 0;
+  Eigen::Vector3d best_point = Eigen::Vector3d::Zero();
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t b = 0; b < c.branches.size(); ++b) {
+    const std::vector<CentrelinePoint>& pts = c.branches[b].points;
+    if (pts.empty()) continue;
+    // The nearest point of the branch's polyline (a lone point is its own segment).
+    double near = std::numeric_limits<double>::infinity();
+    std::size_t near_index = 0;
+    Eigen::Vector3d near_point = pts.front().position_mm;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const Eigen::Vector3d a = pts[i].position_mm;
+      const Eigen::Vector3d ab = i + 1 < pts.size() ? Eigen::Vector3d(pts[i + 1].position_mm - a) : Eigen::Vector3d::Zero();
+      const double L2 = ab.squaredNorm();
+      const double t = L2 > 0.0 ? std::clamp((target_mm - a).dot(ab) / L2, 0.0, 1.0) : 0.0;
+      const Eigen::Vector3d q = a + t * ab;
+      const double d = (q - target_mm).norm();
+      if (d < near) {
+        near = d;
+        near_index = i;
+        near_point = q;
       }
-      p.points_mm.push_back(q.position_mm);
-      p.arc_mm.push_back(arc);
     }
-  if (p.points_mm.size() >= 2) p.entry_tangent = (p.points_mm[1] - p.points_mm[0]).normalized();
-  const Eigen::Vector3d t0 = c.branches[chain.front()].points.front().tangent;
-  if (t0.norm() > 0.5) p.entry_tangent = t0.normalized();
-  return p;
+    if (!(near < best)) continue;
+    std::vector<std::size_t> to_b = branches_to(c, src, b);
+    if (!leaves_along(c, to_b, entry_axis)) continue;
+    best = near;
+    best_index = near_index;
+    best_point = near_point;
+    chain = std::move(to_b);
+  }
+  if (chain.empty()) throw std::invalid_argument("no path leaves the source along the entry axis");
+  if (distance_mm) *distance_mm = best;
+  return path_along(c, chain, best_index, &best_point);
 }
 
 void blend_path_start(DuctPath& path, const Eigen::Vector3d& axis, double span_mm) {

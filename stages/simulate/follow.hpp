@@ -39,6 +39,13 @@ struct DuctPath {
 // std::invalid_argument otherwise.
 DuctPath farthest_path(const Centreline& c, const Eigen::Vector3d* entry_axis = nullptr);
 
+// The path from the source to the point of the centreline nearest target_mm (LPS), through
+// parent branches, ending on that point (which may lie between two samples); with entry_axis,
+// among the paths leaving the source along it, as farthest_path. distance_mm, when given,
+// receives the target's distance to that point. Throws std::invalid_argument as farthest_path.
+DuctPath path_to_point(const Centreline& c, const Eigen::Vector3d& target_mm,
+                       const Eigen::Vector3d* entry_axis = nullptr, double* distance_mm = nullptr);
+
 // The path's start drawn onto the entry line: with e(s) = points_mm[0] + s axis (unit), every
 // point at arc s < span_mm moves to p(s) + w(s) (e(s) - p(s)), w(s) = (1 + cos(pi s / span)) / 2,
 // and the arcs are measured again; entry_tangent becomes axis. The chain leaves its introducer

@@ -18,6 +18,7 @@
 #include "formats/trajectory_io.hpp"
 #include "formats/trajectory_vtp.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/triple.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "stages/simulate/snapshots.hpp"
 #include "stages/simulate/step_response.hpp"
@@ -96,7 +97,13 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Simulated time, s (default: 10, or 3 with --step-order)");
   app.add_option("--insertion-speed", insertion_speed, "Insertion speed, mm/s (default: the design's)");
   auto* depth_opt = app.add_option("--depth", depth, "Stop when the insertion reaches this depth, mm");
-  auto* target_opt = app.add_option("--target", target, "Target point X,Y,Z (LPS mm)");
+  auto* target_opt = app.add_option("--target", target,
+                                    "Target point X,Y,Z (LPS mm) in the lumen: the run stops when the head's tip comes "
+                                    "within --target-radius of it, and follow plans along the centreline to it");
+  std::optional<double> target_radius;
+  app.add_option("--target-radius", target_radius,
+                 "With --target, mm (default: the duct's radius at the centreline's point nearest the target)")
+      ->needs(target_opt);
   depth_opt->excludes(target_opt);
   app.add_option("--dt", dt, "Time step, s (default: 5e-4 for implicit, the stable step of the model for the others)");
   app.add_option("--integrator", integrator,
@@ -122,7 +129,13 @@ int main(int argc, char** argv) {
   return endoproto::cli::run(app, argc, argv, [&]() -> int {
     if (file_extension(out_path) != ".csv" && file_extension(out_path) != ".vtp")
       fail(out_path, "--out", "the trajectory is written as .csv or .vtp");
-    if (!target.empty()) fail(target, "--target", "target points are not implemented; use --depth");
+    std::optional<Eigen::Vector3d> target_mm;
+    if (!target.empty()) {
+      const auto t = endoproto::cli::parse_triple<double>("--target", target, endoproto::cli::expected_triple("X,Y,Z in mm"));
+      target_mm = Eigen::Vector3d(t[0], t[1], t[2]);
+    }
+    if (target_radius && (!std::isfinite(*target_radius) || !(*target_radius > 0.0)))
+      fail("--target-radius", "value", "must be a finite positive distance in mm");
     if (!(dt >= 0.0) || !std::isfinite(dt)) fail("--dt", "value", "must be a finite positive step");
     if (quiet_step && (!(*quiet_step >= 0.0) || !std::isfinite(*quiet_step) || *quiet_step > 1.0))
       fail("--quiet-step", "value", "must be a finite step between 0 and 1 s");
@@ -186,6 +199,21 @@ int main(int argc, char** argv) {
     // entry during the run must fit the duct.
     double pushed_mm = std::min(chain_length_mm(design), std::abs(speed_mm_s) * duration_s);
     if (depth) pushed_mm = std::min(pushed_mm, std::max(0.0, *depth));
+    double target_arc_mm = 0.0, radius_mm = 0.0;
+    if (target_mm) {
+      // The target must be reachable inside the duct, along a path leaving the entry.
+      const double phi = grid.distance(*target_mm);
+      if (!(phi < 0.0))
+        fail(target, "--target", "lies outside the grid's lumen (signed distance " + std::to_string(phi) + " mm)");
+      const std::optional<CentrelineEntry> ce = centreline_entry(cl);
+      if (!ce) fail(centreline_path, "branches", "no branch leaves the source with a defined tangent");
+      const DuctPath to = path_to_point(cl, *target_mm, &ce->axis);
+      target_arc_mm = to.arc_mm.back();
+      radius_mm = target_radius ? *target_radius : std::max(-grid.distance(to.points_mm.back()), 0.0);
+      if (!(radius_mm > 0.0))
+        fail(centreline_path, "branches", "the centreline's point nearest the target lies on the duct's wall");
+      pushed_mm = std::min(pushed_mm, target_arc_mm + radius_mm);
+    }
     const DuctEntry entry = duct_entry(cl, grid, pushed_mm, 0.5 * design.links.diameter_mm, centreline_path);
     place_at_entry(model, entry);
 
@@ -204,6 +232,8 @@ int main(int argc, char** argv) {
     o.sim.max_insertion_force_N = design.base.max_insertion_force_N;
     o.duration_s = duration_s;
     o.depth_mm = depth;
+    o.target_mm = target_mm;
+    o.target_radius_mm = radius_mm;
     if (sample_period > 0) o.sample_period_s = sample_period;
     const DuctRunResult r = run_in_duct(model, cl, entry, o);
     const double wall = wall_s();
@@ -218,6 +248,12 @@ int main(int argc, char** argv) {
     j["reached_depth_mm"] = r.reached_depth_mm;
     j["reached_target"] = r.reached_target;
     j["time_to_target_s"] = r.time_to_target_s ? json(*r.time_to_target_s) : json(nullptr);
+    if (target_mm) {
+      j["target_mm"] = {(*target_mm)[0], (*target_mm)[1], (*target_mm)[2]};
+      j["target_radius_mm"] = radius_mm;
+      j["target_path_arc_mm"] = target_arc_mm;
+      j["closest_approach_mm"] = r.closest_approach_mm;
+    }
     j["stalled"] = r.stalled;
     j["stall_time_s"] = r.stalled ? json(r.stall_time_s) : json(nullptr);
     j["max_contact_force_N"] = r.max_contact_force_N;

@@ -71,6 +71,45 @@ TEST(Follow, FarthestPathLeavesTheSourceAlongTheEntryAxis) {
   EXPECT_THROW(farthest_path(c, &across), std::invalid_argument);
 }
 
+TEST(Follow, PathToAPointEndsWhereTheCentrelineComesNearestToIt) {
+  // A Y: a trunk along +z (0..20 mm), then two straight branches in the x-z plane, to
+  // (10, 0, 30) and (-10, 0, 30). Truth: the projection of the target on the nearer branch.
+  Centreline c;
+  auto branch = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, int n) {
+    CentrelineBranch br;
+    for (int k = 0; k <= n; ++k) {
+      CentrelinePoint p;
+      p.position_mm = a + (b - a) * (static_cast<double>(k) / n);
+      p.radius_mm = 3.0;
+      br.points.push_back(p);
+    }
+    c.branches.push_back(br);
+  };
+  const Eigen::Vector3d fork(0, 0, 20), right(10, 0, 30), left(-10, 0, 30);
+  branch(Eigen::Vector3d::Zero(), fork, 40);
+  branch(fork, right, 20);
+  branch(fork, left, 20);
+  build_nodes(c);
+  ASSERT_EQ(c.source_node(), c.branches[0].start_node);
+  // Off the left branch by 1 mm, across it, at 60 % of its length.
+  const Eigen::Vector3d along = (left - fork).normalized(), across(along.z(), 0, -along.x());
+  const Eigen::Vector3d on = fork + 0.6 * (left - fork);
+  double distance = -1.0;
+  const DuctPath p = path_to_point(c, on + across, nullptr, &distance);
+  EXPECT_NEAR(distance, 1.0, 1e-12);
+  EXPECT_NEAR((p.points_mm.back() - on).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(p.arc_mm.back(), 20.0 + 0.6 * (left - fork).norm(), 1e-9);
+  // It runs through the trunk and the left branch only.
+  for (const Eigen::Vector3d& q : p.points_mm) EXPECT_LE(q.x(), 1e-12);
+  EXPECT_EQ(p.points_mm[40], fork);
+  // A target beyond the right branch's end ends the path on that end.
+  const DuctPath r = path_to_point(c, right + Eigen::Vector3d(5, 0, 5));
+  EXPECT_EQ(r.points_mm.back(), right);
+  // Only paths that leave along the entry axis count.
+  const Eigen::Vector3d backwards = -Eigen::Vector3d::UnitZ();
+  EXPECT_THROW(path_to_point(c, on, &backwards), std::invalid_argument);
+}
+
 TEST(Follow, OrdersPlaceTheKinematicChainOnTheArc) {
   // Six 10 mm links, fully inserted (the head's tip at arc 60 mm), on the 60 mm arc in the y-z
   // plane: a bend about x, so only the x joints (odd) bend and the y joints stay straight.

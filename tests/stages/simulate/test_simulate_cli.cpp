@@ -128,6 +128,47 @@ TEST(SimulateCli, PassiveRunInAStraightTubeAdvancesWithoutContact) {
   EXPECT_NEAR(j2["reached_depth_mm"].get<double>(), 5.0, 0.01);  // within one step of travel
 }
 
+TEST(SimulateCli, TargetStopsTheRunWhenTheHeadsTipReachesItsBall) {
+  // Three 10 mm links on the tube's axis, head's tip at the source (z = 0): pushed at 10 mm/s,
+  // the tip is at z = s, the insertion. A target at z = 42 with a 2 mm ball is reached at
+  // s = 40 (to one step of travel, 0.005 mm).
+  const fs::path design = write_design("target.json", {10, 10, 10});
+  const fs::path grid = work_dir() / "target-tube.mha", cl = work_dir() / "target-tube-cl.json";
+  write_tube(grid, cl, 0.0);
+  const fs::path out = work_dir() / "target.csv", report = work_dir() / "target-report.json";
+  const std::string common = "--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+                             design.string() + " --insertion-speed 10 --out " + out.string() +
+                             " --report " + report.string();
+  const RunResult r = run(common + " --duration 8 --target 0,0,42 --target-radius 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(std::ifstream(report));
+  EXPECT_TRUE(j["reached_target"].get<bool>());
+  EXPECT_NEAR(j["reached_depth_mm"].get<double>(), 40.0, 0.01);
+  EXPECT_NEAR(j["time_to_target_s"].get<double>(), 4.025, 1e-3);  // s = v (t - ramp / 2)
+  EXPECT_NEAR(j["target_path_arc_mm"].get<double>(), 42.0, 1e-9);
+  EXPECT_NEAR(j["closest_approach_mm"].get<double>(), 2.0, 0.01);
+  // Off the axis by 1 mm, the ball defaults to the duct's radius at the nearest centreline
+  // point (z = 42, radius 4): the tip enters it at its distance sqrt(4^2 - 1^2) short of 42.
+  const RunResult off = run(common + " --duration 8 --target 1,0,42");
+  ASSERT_EQ(off.exit_code, 0) << off.err;
+  j = nlohmann::json::parse(std::ifstream(report));
+  EXPECT_NEAR(j["target_radius_mm"].get<double>(), 4.0, 0.05);  // the grid's trilinear phi
+  EXPECT_NEAR(j["reached_depth_mm"].get<double>(), 42.0 - std::sqrt(16.0 - 1.0), 0.05);
+  // A target out of reach within the run: not reached, the closest approach reported.
+  const RunResult far = run(common + " --target 0,0,79 --target-radius 1 --duration 1");
+  ASSERT_EQ(far.exit_code, 0) << far.err;
+  j = nlohmann::json::parse(std::ifstream(report));
+  EXPECT_FALSE(j["reached_target"].get<bool>());
+  EXPECT_TRUE(j["time_to_target_s"].is_null());
+  EXPECT_NEAR(j["closest_approach_mm"].get<double>(), 79.0 - 9.75, 0.01);
+  // Outside the lumen, or malformed: refused.
+  const RunResult outside = run(common + " --target 9,0,40");
+  EXPECT_EQ(outside.exit_code, 1);
+  EXPECT_NE(outside.err.find("--target: lies outside the grid's lumen"), std::string::npos) << outside.err;
+  EXPECT_EQ(run(common + " --target 1,2").exit_code, 2);
+  EXPECT_EQ(run(common + " --target 0,0,40 --depth 5").exit_code, 2);
+}
+
 TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
   const fs::path grid = work_dir() / "tube2.mha", cl = work_dir() / "tube2-cl.json";
   write_tube(grid, cl, 0.0);
