@@ -95,7 +95,16 @@ int main(int argc, char** argv) {
   app.add_option("--controller", controller, "passive | follow | agents")
       ->check(CLI::IsMember({"passive", "follow", "agents"}))->capture_default_str();
   app.add_option("--duration", duration, "Simulated time, s (default: 10, or 3 with --step-order)");
-  app.add_option("--insertion-speed", insertion_speed, "Insertion speed, mm/s (default: the design's)");
+  auto* speed_opt = app.add_option("--insertion-speed", insertion_speed, "Insertion speed, mm/s (default: the design's)");
+  std::optional<double> insertion_force;
+  app.add_option("--insertion-force", insertion_force,
+                 "Push the carriage with this constant force, N, instead of at a speed (the chain goes as far as it "
+                 "is pushed; the design's max_insertion_force_N does not apply)")
+      ->excludes(speed_opt);
+  std::string gravity;
+  app.add_option("--gravity", gravity,
+                 "Gravity X,Y,Z, m/s^2, in the grid's frame (LPS: a patient supine on the table has it along +Y, "
+                 "posterior: 0,9.81,0); default none");
   auto* depth_opt = app.add_option("--depth", depth, "Stop when the insertion reaches this depth, mm");
   auto* target_opt = app.add_option("--target", target,
                                     "Target point X,Y,Z (LPS mm) in the lumen: the run stops when the head's tip comes "
@@ -134,6 +143,14 @@ int main(int argc, char** argv) {
       const auto t = endoproto::cli::parse_triple<double>("--target", target, endoproto::cli::expected_triple("X,Y,Z in mm"));
       target_mm = Eigen::Vector3d(t[0], t[1], t[2]);
     }
+    Eigen::Vector3d gravity_m_s2 = Eigen::Vector3d::Zero();
+    if (!gravity.empty()) {
+      const auto g = endoproto::cli::parse_triple<double>("--gravity", gravity, endoproto::cli::expected_triple("X,Y,Z in m/s^2"));
+      gravity_m_s2 = Eigen::Vector3d(g[0], g[1], g[2]);
+      if (gravity_m_s2.norm() > 1000.0) fail("--gravity", "value", "must be at most 1000 m/s^2");
+    }
+    if (insertion_force && (!std::isfinite(*insertion_force) || std::abs(*insertion_force) > 1000.0))
+      fail("--insertion-force", "value", "must be a finite force of at most 1000 N");
     if (target_radius && (!std::isfinite(*target_radius) || !(*target_radius > 0.0)))
       fail("--target-radius", "value", "must be a finite positive distance in mm");
     if (!(dt >= 0.0) || !std::isfinite(dt)) fail("--dt", "value", "must be a finite positive step");
@@ -197,7 +214,9 @@ int main(int argc, char** argv) {
     const double duration_s = duration > 0 ? duration : 10.0;
     // The chain starts in the introducer, head at the entry: only the part pushed past the
     // entry during the run must fit the duct.
-    double pushed_mm = std::min(chain_length_mm(design), std::abs(speed_mm_s) * duration_s);
+    // Pushed by a force, the chain may go in whole.
+    double pushed_mm = insertion_force ? chain_length_mm(design)
+                                       : std::min(chain_length_mm(design), std::abs(speed_mm_s) * duration_s);
     if (depth) pushed_mm = std::min(pushed_mm, std::max(0.0, *depth));
     double target_arc_mm = 0.0, radius_mm = 0.0;
     if (target_mm) {
@@ -224,7 +243,9 @@ int main(int argc, char** argv) {
     o.sim.quiet_step_s = quiet_step                      ? *quiet_step
                          : integ == Integrator::Implicit ? quiet_time_step(model)
                                                          : 0.0;
-    o.sim.base = BaseDrive::Speed;
+    o.sim.base = insertion_force ? BaseDrive::Force : BaseDrive::Speed;
+    if (insertion_force) o.sim.insertion_force_N = *insertion_force;
+    o.sim.gravity_world = gravity_m_s2;
     o.controller = controller == "follow"   ? ControllerType::Follow
                    : controller == "agents" ? ControllerType::Agents
                                             : ControllerType::Passive;
@@ -241,6 +262,9 @@ int main(int argc, char** argv) {
     j["dt_s"] = o.sim.dt_s;
     j["integrator"] = integrator;
     j["quiet_step_s"] = o.sim.quiet_step_s;
+    if (insertion_force) j["insertion_force_N"] = *insertion_force;
+    else j["insertion_speed_mm_s"] = speed_mm_s;
+    j["gravity_m_s2"] = {gravity_m_s2[0], gravity_m_s2[1], gravity_m_s2[2]};
     j["simulated_time_s"] = r.simulated_time_s;
     j["wall_time_s"] = wall;
     j["real_time_factor"] = r.simulated_time_s / wall;

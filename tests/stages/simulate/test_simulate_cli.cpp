@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <sstream>
 
 #include "formats/centreline_io/centreline_io.hpp"
@@ -167,6 +168,47 @@ TEST(SimulateCli, TargetStopsTheRunWhenTheHeadsTipReachesItsBall) {
   EXPECT_NE(outside.err.find("--target: lies outside the grid's lumen"), std::string::npos) << outside.err;
   EXPECT_EQ(run(common + " --target 1,2").exit_code, 2);
   EXPECT_EQ(run(common + " --target 0,0,40 --depth 5").exit_code, 2);
+}
+
+TEST(SimulateCli, ForcePushAndGravity) {
+  // Three 10 mm links (3 mm diameter, the design's density) and the carriage, which weighs as
+  // much as link 1, pushed on the tube's axis by 1 mN with nothing touching: s = F t^2 / (2 M).
+  // The linearly implicit step updates the position with the new velocity: s_n = a h^2 n (n + 1)
+  // / 2 = a t^2 (1 + h / t) / 2, its first-order error, 2.5e-3 here (h = 5e-4 s, t = 0.2 s).
+  // Tolerances: 1e-9 relative on the discrete truth, 3e-3 on the continuous one.
+  const ChainDesign d = [] {
+    ChainDesign c;
+    c.links.lengths_mm = {10, 10, 10};
+    return c;
+  }();
+  const fs::path design = write_design("force.json", d.links.lengths_mm);
+  const fs::path grid = work_dir() / "force-tube.mha", cl = work_dir() / "force-tube-cl.json";
+  write_tube(grid, cl, 0.0);
+  const fs::path out = work_dir() / "force.csv", report = work_dir() / "force-report.json";
+  const std::string common = "--grid " + grid.string() + " --centreline " + cl.string() + " --design " +
+                             design.string() + " --out " + out.string() + " --report " + report.string();
+  const RunResult r = run(common + " --insertion-force 0.001 --duration 0.2 --quiet-step 0");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(std::ifstream(report));
+  const double radius_m = 0.5 * d.links.diameter_mm * 1e-3;
+  const double link_kg = d.links.density_kg_m3 * std::numbers::pi * radius_m * radius_m * 0.010;
+  const double t = j["simulated_time_s"].get<double>(), h = j["dt_s"].get<double>();
+  ASSERT_NEAR(t, 0.2, 1e-9);
+  const double expected_mm = 1e3 * 0.001 * t * t / (2.0 * 4.0 * link_kg);
+  EXPECT_NEAR(j["reached_depth_mm"].get<double>(), expected_mm * (1.0 + h / t), 1e-9 * expected_mm);
+  EXPECT_NEAR(j["reached_depth_mm"].get<double>(), expected_mm, 3e-3 * expected_mm);
+  EXPECT_EQ(j["insertion_force_N"].get<double>(), 0.001);
+  EXPECT_EQ(j["max_contact_force_N"].get<double>(), 0.0);
+  // Gravity across the tube (+x, LPS) bends the chain, out of the introducer after 3 s, onto the
+  // wall (its 30 mm on joints of 0.6 N mm/rad droop by more than the 2.5 mm of play): contact
+  // that the same run without gravity never has (PassiveRunInAStraightTube...).
+  const RunResult g = run(common + " --insertion-speed 10 --duration 3 --gravity 9.81,0,0");
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  j = nlohmann::json::parse(std::ifstream(report));
+  EXPECT_GT(j["max_contact_force_N"].get<double>(), 0.0);
+  EXPECT_EQ(j["gravity_m_s2"][0].get<double>(), 9.81);
+  EXPECT_EQ(run(common + " --insertion-force 0.001 --insertion-speed 3").exit_code, 2);
+  EXPECT_EQ(run(common + " --gravity 0,nan,0").exit_code, 2);
 }
 
 TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
