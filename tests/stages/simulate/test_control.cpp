@@ -233,7 +233,13 @@ TEST(Control, AortaAgentsRelieveTheWallWhereItIsLoaded) {
 // 28 mm, torsion 0.023 rad/mm), lumen radius 3 mm, at 0.5 mm spacing with the phantom's noise.
 // A tighter coil is out of this chain's reach: with the joint axes alternating, one axis type
 // carries a bend in its plane alone, so each of its joints turns by 2 L kappa, and the 30 degree
-// stops hold 6 mm links to a curvature radius above 23 mm.
+// stops hold 6 mm links to a curvature radius above 23 mm. The springs hold less: fully
+// austenitic, one pulls its joint to a k_A p / (k_sheath + a^2 k_A) = 12.5 degrees against the
+// sheath (lever a 1 mm, k_A 139 N/m, prestrain p 1 mm, k_sheath 0.5 N mm/rad), a curvature
+// radius of 55 mm. On this helix follow's bending joints, ordered up to 22 degrees, stop at 13
+// to 16 (measured, with their springs held at the overheat cap), so its links lie 1.6 mm off the
+// centreline instead of the 0.6 mm its plan leaves and bear on the wall: its 10 mN mean. Its
+// penetration stays within the figure; no contact at all would need a stronger actuator.
 std::string helix_duct(const Scratch& dir, Duct& duct) {
   const std::string e = run("endoproto-phantom",
                             "--shape helix --radius 3 --helix-radius 20 --pitch 80 --turns 1.25 --size 104,104,240 "
