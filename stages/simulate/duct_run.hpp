@@ -75,10 +75,10 @@ struct DuctRunOptions {
   std::optional<Eigen::Vector3d> target_mm;
   double target_radius_mm = 0.0;
   double sample_period_s = 0.01;
-  // Passive (no power), Follow (orders from follow_orders on the farthest path) or Agents (orders
-  // from AgentsController on the links' sensed contact forces, no knowledge of the duct; the
-  // joints still in the introducer are left undriven); orders are refreshed every
-  // control_period_s and go through the joint servos.
+  // Passive (no power), Follow (orders from follow_orders on the farthest path, or on the path to
+  // target_mm) or Agents (orders from AgentsController on the links' sensed contact forces, no
+  // knowledge of the duct; the joints still in the introducer are left undriven); orders are
+  // refreshed every control_period_s and go through the joint servos.
   ControllerType controller = ControllerType::Passive;
   double control_period_s = 0.005;
 };

@@ -131,7 +131,8 @@ int main(int argc, char** argv) {
   app.add_option("--report", report_path, "Report output (.json)");
   app.add_option("--frames", frames, "Folder for PNG snapshots (at most 100, evenly over the run)");
   auto* step_opt = app.add_option("--step-order", step_order, "Figure 4 experiment: order every joint DEG at t = 0");
-  step_opt->excludes("--grid")->excludes("--centreline");
+  step_opt->excludes("--grid")->excludes("--centreline")->excludes("--gravity")->excludes("--insertion-force")
+      ->excludes(target_opt);
   endoproto::cli::CommonFlags common;
   endoproto::cli::add_common_flags(app, common);
 
