@@ -34,6 +34,28 @@ if(ENDOPROTO_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Link-time optimisation of the programs that run the chain's solver (endoproto_solver_lto):
+# the step's loop calls across the solver's files (dynamics, contact, SMA actuators,
+# simulator); inlined across them it runs about 8 % faster (bench-simulate). GCC only, and not
+# under the sanitizers. The solver library's objects are fat (they keep their machine code as
+# well), so the tests and every other program link it as usual.
+option(ENDOPROTO_SOLVER_LTO "Link-time optimisation of the solver's programs (GCC)" ON)
+set(ENDOPROTO_LTO_FLAGS "")
+if(ENDOPROTO_SOLVER_LTO AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND NOT ENDOPROTO_SANITIZE AND NOT ENDOPROTO_FUZZ)
+  set(ENDOPROTO_LTO_FLAGS -flto=auto)
+endif()
+# A library whose objects carry the solver's code (fat LTO objects), or a program that links it.
+function(endoproto_solver_lto_objects target)
+  if(ENDOPROTO_LTO_FLAGS)
+    target_compile_options(${target} PRIVATE ${ENDOPROTO_LTO_FLAGS} -ffat-lto-objects)
+  endif()
+endfunction()
+function(endoproto_solver_lto_program target)
+  if(ENDOPROTO_LTO_FLAGS)
+    target_link_options(${target} PRIVATE ${ENDOPROTO_LTO_FLAGS})
+  endif()
+endfunction()
+
 # Eigen must be found in config mode before CGAL, whose FindEigen3 module defines no Eigen3::Eigen.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(ZLIB REQUIRED)

@@ -24,6 +24,7 @@ target_link_libraries(endoproto_optimise
 
 add_executable(endoproto-optimise main.cpp)
 target_link_libraries(endoproto-optimise PRIVATE endoproto_large_pages endoproto_optimise endoproto_cli CLI11::CLI11 nlohmann_json::nlohmann_json)
+endoproto_solver_lto_program(endoproto-optimise)
 
 # The CLI tests run the executables (endoproto-simulate replays a best design): build them first.
 # Deferred to the end of the configuration, when the test targets exist.

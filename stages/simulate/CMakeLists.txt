@@ -14,6 +14,7 @@ add_library(endoproto_simulate STATIC
   self_collision.cpp)
 target_include_directories(endoproto_simulate PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_simulate PUBLIC endoproto_formats Eigen3::Eigen PRIVATE fcl)
+endoproto_solver_lto_objects(endoproto_simulate)
 
 # The PNG snapshots (--frames) are the program's, so the library stays free of OpenCV. They are
 # drawn with OpenCV and encoded by formats/png_encode: OpenCV's codec library would load over a
@@ -21,6 +22,7 @@ target_link_libraries(endoproto_simulate PUBLIC endoproto_formats Eigen3::Eigen 
 add_executable(endoproto-simulate main.cpp snapshots.cpp)
 target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json
                       opencv_core opencv_imgproc)
+endoproto_solver_lto_program(endoproto-simulate)
 
 # The CLI test runs the executable: build it first. Deferred to the end of the configuration,
 # when the test targets exist.
@@ -45,6 +47,7 @@ if(ENDOPROTO_BUILD_BENCHMARKS)
   add_executable(endoproto-bench-simulate bench/bench_simulate.cpp)
   target_link_libraries(endoproto-bench-simulate PRIVATE endoproto_large_pages endoproto_simulate CLI11::CLI11
                         nlohmann_json::nlohmann_json)
+  endoproto_solver_lto_program(endoproto-bench-simulate)
   find_package(mujoco QUIET)
   if(mujoco_FOUND)
     add_executable(endoproto-bench-simulate-mujoco bench/bench_simulate_mujoco.cpp)
