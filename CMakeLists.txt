@@ -44,16 +44,18 @@ set(ENDOPROTO_LTO_FLAGS "")
 if(ENDOPROTO_SOLVER_LTO AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND NOT ENDOPROTO_SANITIZE AND NOT ENDOPROTO_FUZZ)
   set(ENDOPROTO_LTO_FLAGS -flto=auto)
 endif()
-# A library whose objects carry the solver's code (fat LTO objects), or a program that links it.
+# A library whose objects carry the solver's code: fat LTO objects. Every program that links it
+# gets -fno-lto unless it is a solver program (endoproto_solver_lto_program): otherwise the
+# linker plugin would optimise each test's link whole (30 s apiece on two cores).
 function(endoproto_solver_lto_objects target)
   if(ENDOPROTO_LTO_FLAGS)
     target_compile_options(${target} PRIVATE ${ENDOPROTO_LTO_FLAGS} -ffat-lto-objects)
+    target_link_options(${target} INTERFACE
+                        "$<IF:$<BOOL:$<TARGET_PROPERTY:ENDOPROTO_SOLVER_PROGRAM>>,${ENDOPROTO_LTO_FLAGS},-fno-lto>")
   endif()
 endfunction()
 function(endoproto_solver_lto_program target)
-  if(ENDOPROTO_LTO_FLAGS)
-    target_link_options(${target} PRIVATE ${ENDOPROTO_LTO_FLAGS})
-  endif()
+  set_target_properties(${target} PROPERTIES ENDOPROTO_SOLVER_PROGRAM ON)
 endfunction()
 
 # Eigen must be found in config mode before CGAL, whose FindEigen3 module defines no Eigen3::Eigen.
