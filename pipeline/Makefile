@@ -37,6 +37,9 @@ GA_ARGS_1 ?= $(GA_ARGS)
 GA_ARGS_2 ?= $(GA_ARGS)
 GA_ARGS_3 ?= $(GA_ARGS)
 OPT_CONTROLLER ?= follow
+# The optimiser's launcher, e.g. `mpirun -np 2` or `srun`: it changes no result, so it is in no
+# parameter stamp (a new launcher reruns nothing).
+OPT_LAUNCH ?=
 ENDOSCOPE_EVERY ?= 100
 ENDOSCOPE_ARGS ?= --size 320x240 --fov 100
 OVERVIEW ?= yes
@@ -162,7 +165,7 @@ $(OUT)/opt/level$(1)-report.json: $(CL) $(if $(2),$(OUT)/opt/level$(2)-populatio
     $(if $(filter 3,$(1)),$(GRID)) $(OPTIMISE) \
     $(call stamp,optimise-$(1),$(OPT_TARGET) $(GA_ARGS_$(1)))
 	@mkdir -p $(OUT)/opt
-	$(TIMED) $(T)/optimise-$(1).s $(OPTIMISE) --level $(1) --centreline $(CL) $$(OPT_INPUTS_$(1)) $(OPT_TARGET) \
+	$(TIMED) $(T)/optimise-$(1).s $(OPT_LAUNCH) $(OPTIMISE) --level $(1) --centreline $(CL) $$(OPT_INPUTS_$(1)) $(OPT_TARGET) \
 	  $(GA_ARGS_$(1)) --out $(OUT)/opt/level$(1).json --history $(OUT)/opt/level$(1)-history.csv \
 	  --population-out $(OUT)/opt/level$(1)-population.json --report $(OUT)/opt/level$(1)-report.json > /dev/null
 	$(FOLLOW) $(OUT)/opt/level$(1).json $(OUT)/opt/level$(1)-history.csv $(OUT)/opt/level$(1)-population.json
