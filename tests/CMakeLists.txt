@@ -118,4 +118,15 @@ if(ENDOPROTO_HAVE_PIPELINE)
            --work ${CMAKE_BINARY_DIR}/tests/case-simulations-work --shared-data ${ENDOPROTO_SHARED_DATA_DIR}
            aorta s-tube y-bifurcation)
   set_tests_properties(pipeline.case_simulations PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+  # Cohorts (scripts/cohort): three tiny cases through local make, then the same cohort as a Slurm
+  # job array on a one-node cluster the test starts itself (skipped when not root or without Slurm).
+  set(cohort_work ${CMAKE_BINARY_DIR}/tests/cohort-work)
+  add_test(NAME pipeline.cohort COMMAND ${ENDOPROTO_PEER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_cohort.py
+           --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --work ${cohort_work})
+  set_tests_properties(pipeline.cohort PROPERTIES FIXTURES_SETUP cohort_local RUN_SERIAL ON TIMEOUT 600)
+  add_test(NAME pipeline.cohort_slurm COMMAND ${ENDOPROTO_PEER_PYTHON}
+           ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_cohort_slurm.py --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
+           --work ${cohort_work})
+  set_tests_properties(pipeline.cohort_slurm PROPERTIES FIXTURES_REQUIRED cohort_local RUN_SERIAL ON
+                       SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
