@@ -93,14 +93,17 @@ def main():
 
     # 3. A changed row reruns its case only, from the stage the change reaches: another
     #    optimiser target reruns the optimisation and what follows it, not the duct.
+    #    It runs under a launcher (OPT_LAUNCH=env), which the Slurm test shows changes no result.
     write_table(work, s2_target_branch="0")
     t0 = time.monotonic()
-    r = cohort(a.bin, table, out, "--jobs", "2")
+    r = cohort(a.bin, table, out, "--jobs", "2", "OPT_LAUNCH=env")
     seconds["one changed case"] = time.monotonic() - t0
     after = artefacts(out)
     changed = sorted({k.split(os.sep)[0] for k in after if built.get(k) != after[k]})
     if r.returncode != 0 or "2 up to date, 1 to run: s2" not in r.stdout or changed != ["s2"]:
         failures.append(f"changed row s2: exit {r.returncode}, rewrote cases {changed}:\n{r.stdout}")
+    if f"optimise-1.s env {a.bin}/endoproto-optimise" not in open(os.path.join(out, "cohort", "logs", "s2.log")).read():
+        failures.append("s2's optimiser did not run under OPT_LAUNCH=env (its make log)")
     rewritten = {k for k in after if built.get(k) != after[k]}
     if "s2/opt/level1.json" not in rewritten or "s2/report.html" not in rewritten or "s2/volume.mha" in rewritten \
             or "s2/centreline.vtp" in rewritten:
