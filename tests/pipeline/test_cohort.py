@@ -4,11 +4,14 @@ test_cohort_slurm.py for the same cohort as a Slurm job array):
   1. the first call builds the three cases: each case's artefacts are those `make -C pipeline`
      builds for it alone (its `make list`), its record says exit 0, cohort.html has one row per
      case linking its report.html, and cohort.png is a PNG;
-  2. a second call runs nothing (every case up to date, no artefact rewritten);
-  3. a changed row (another optimiser target) reruns that case only, from its optimisation on;
+  2. a second call runs nothing (every case up to date, no artefact rewritten), nor does one with
+     a launcher (OPT_LAUNCH=env: in no parameter stamp), which make -n puts before the optimiser;
+  3. a changed row (another optimiser target) reruns that case only, from its optimisation on,
+     its optimiser under OPT_LAUNCH=env;
   4. a row whose scan is missing fails: exit 1, its record gives make's exit code, its row in
      cohort.html is marked failed with make's error line; the other cases are not rerun;
-  5. a bad table (an unknown column) is refused with exit 1 and one line naming file and column.
+  5. a bad table (an unknown column) is refused with exit 1 and one line naming file and column;
+  6. a folder cohort takes its *.mk files as cases, named after them.
 
   test_cohort.py --bin BUILD/bin --work DIR
 It leaves the cohort built in DIR/local, the fixture of test_cohort_slurm.py.
@@ -132,6 +135,17 @@ def main():
     r = cohort(a.bin, bad_table, os.path.join(work, "bad"))
     if r.returncode != 1 or "unknown column 'colour'" not in r.stderr or bad_table not in r.stderr:
         failures.append(f"bad table: exit {r.returncode}, stderr {r.stderr!r}")
+
+    # 6. A folder of case files: each *.mk is a case named after its file, other files are not.
+    folder = os.path.join(work, "cases")
+    os.makedirs(folder)
+    with open(os.path.join(folder, "gone.mk"), "w") as f:
+        f.write("CASE_KIND := scan\nINPUT := /nonexistent/scan.mha\n")
+    with open(os.path.join(folder, "notes.txt"), "w") as f:
+        f.write("not a case\n")
+    r = cohort(a.bin, folder, os.path.join(work, "folder"))
+    if r.returncode != 1 or "1 case(s), 0 up to date, 1 to run: gone" not in r.stdout:
+        failures.append(f"folder cohort: exit {r.returncode}, expected the one case 'gone' to run and fail:\n{r.stdout}")
 
     for f in failures:
         print("FAIL:", f)
