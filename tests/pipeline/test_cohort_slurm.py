@@ -18,6 +18,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -27,7 +28,7 @@ import time
 sys.path.insert(0, os.path.dirname(__file__))
 from cohort_fixture import artefacts, cohort, write_table  # noqa: E402
 
-DAEMONS = ["munged", "mungekey", "slurmctld", "slurmd", "sbatch", "squeue", "sinfo"]
+DAEMONS = ["munged", "mungekey", "slurmctld", "slurmd", "sbatch", "squeue", "sinfo", "scancel"]
 # Fields of the JSON reports that measure the run (times, rates, memory, threads), not its result.
 VOLATILE_KEYS = {"timings_s", "wall_time_s", "cpu_time_s", "real_time_factor", "evaluations_per_s", "threads",
                  "ranks", "memory"}
@@ -120,7 +121,14 @@ class Cluster:
         return "\n".join(text)
 
     def stop(self):
-        """Stops the daemons by their pids, the last started first."""
+        """Cancels what still runs on this cluster (after a failure: its job steps outlive slurmd),
+        then stops the daemons by their pids, the last started first."""
+        if len(self.procs) == 3 and all(p.poll() is None for p in self.procs):
+            subprocess.run(["scancel", "--full", "--user=root"], env=self.env, capture_output=True)
+            end = time.monotonic() + 15
+            while time.monotonic() < end and subprocess.run(["squeue", "-h"], env=self.env, capture_output=True,
+                                                            text=True).stdout.strip():
+                time.sleep(0.5)
         for p in reversed(self.procs):
             if p.poll() is None:
                 p.terminate()
@@ -211,6 +219,8 @@ def main():
     failures, seconds = [], {}
     cluster = Cluster()
     os.environ["SLURM_CONF"] = cluster.conf
+    # ctest's timeout sends SIGTERM: the daemons are stopped then too (the finally below).
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit("FAIL: terminated (timeout?)"))
     try:
         t0 = time.monotonic()
         cluster.start()
