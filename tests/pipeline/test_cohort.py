@@ -10,7 +10,8 @@ test_cohort_slurm.py for the same cohort as a Slurm job array):
      its optimiser under OPT_LAUNCH=env;
   4. a row whose scan is missing fails: exit 1, its record gives make's exit code, its row in
      cohort.html is marked failed with make's error line; the other cases are not rerun;
-  5. a bad table (an unknown column) is refused with exit 1 and one line naming file and column;
+  5. a bad table (an unknown column, a seed of two numbers) is refused with exit 1 and one line
+     naming the file, the column and the row's line, writing nothing;
   6. a folder cohort takes its *.mk files as cases, named after them.
 
   test_cohort.py --bin BUILD/bin --work DIR
@@ -133,8 +134,15 @@ def main():
     with open(bad_table, "w") as f:
         f.write("name,kind,colour\nx,phantom,red\n")
     r = cohort(a.bin, bad_table, os.path.join(work, "bad"))
-    if r.returncode != 1 or "unknown column 'colour'" not in r.stderr or bad_table not in r.stderr:
+    if r.returncode != 1 or "unknown column 'colour'" not in r.stderr or bad_table not in r.stderr \
+            or os.path.exists(os.path.join(work, "bad")):
         failures.append(f"bad table: exit {r.returncode}, stderr {r.stderr!r}")
+    with open(bad_table, "w") as f:
+        f.write("name,kind,seed\nx,phantom,\"1,2\"\n")
+    r = cohort(a.bin, bad_table, os.path.join(work, "bad"))
+    if r.returncode != 1 or f"{bad_table}, line 2, column seed: expected a point X,Y,Z (mm), got '1,2'" not in r.stderr \
+            or os.path.exists(os.path.join(work, "bad")):
+        failures.append(f"a two-number seed: exit {r.returncode}, stderr {r.stderr!r} (or its case made)")
 
     # 6. A folder of case files: each *.mk is a case named after its file, other files are not.
     folder = os.path.join(work, "cases")
