@@ -136,12 +136,14 @@ WallHit cast_to_wall(const DistanceGrid& grid, const Eigen::Vector3d& p, const E
   // One Newton step on the C1 interpolant: its zero is closer to a smooth wall than the trilinear
   // one (whose error e grows as h^2 / (8 R) on a tube of radius R), and from there one step leaves
   // an error of order e^2 / R, below 1e-3 voxel (a second step, or a third to confirm, changed
-  // radii by less than that and cost a third of the run). Kept within half a voxel.
+  // radii by less than that and cost a third of the run). Kept within half a voxel and ahead of
+  // the origin: where the two interpolants disagree by more than the distance to the wall (noise,
+  // a tube a voxel thin) the step would land behind it, a negative distance.
   {
     const DistanceSample d = grid.sample(p + s * dir, GridInterpolation::CatmullRom);
     const double slope = d.gradient.dot(dir);
     const double next = slope > 1e-3 ? s - d.distance_mm / slope : s;
-    if (std::isfinite(next) && std::abs(next - s) <= 0.5 * h) s = next;
+    if (std::isfinite(next) && std::abs(next - s) <= 0.5 * h && next > 0.0) s = next;
   }
   hit.found = true;
   hit.distance_mm = s;
@@ -409,7 +411,8 @@ double inscribed_radius(const DistanceGrid& grid, const Eigen::Vector3d& c0, con
   }
   for (const double sign : {1.0, -1.0}) ring_best = std::min(ring_best, probe(sign * t));
   const double best = std::min(sphere, ring_best);
-  return std::isfinite(best) ? best : (ignore_side != 0 ? 0.0 : depth);
+  if (!std::isfinite(best)) return ignore_side != 0 ? 0.0 : depth;
+  return best > 0.0 ? best : depth;
 }
 
 }  // namespace endoproto

@@ -70,7 +70,8 @@ double section_aspect(const DistanceGrid& grid, const Eigen::Vector3d& p, const 
 // The averages temper wall noise and the facets of a devoxelised surface. This is the radius VMTK
 // reports (the distance from the Voronoi vertex to the nearest surface points). Rays ending at the
 // grid's border do not count. Uses only the near-wall distance, for the reason above; falls back
-// to -distance(c) when no ray hits a wall.
+// to -distance(c) when no ray hits a wall. Never negative; 0 only for c outside the lumen (or on a
+// crop plane with no wall hit).
 // ignore_side +1 (-1) leaves out the rays pointing ahead of (behind) the normal plane of t: at
 // the crop plane of a flat end the plane is no wall of the duct.
 double inscribed_radius(const DistanceGrid& grid, const Eigen::Vector3d& c, const Eigen::Vector3d& t,

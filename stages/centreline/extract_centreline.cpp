@@ -403,6 +403,54 @@ void bridge_junction(Polyline& parent, Polyline& child, const Eigen::Vector3d& j
   child = c2;
 }
 
+// Moves a point that lies on or outside the wall back into the lumen, up the distance's
+// gradient to a depth of half a voxel (Newton steps on the C1 interpolant, at most eight). A thin
+// branch's smoothed path, or a fork's bridge, can cut across the wall of a tube one or two
+// voxels wide; there the inscribed sphere would have no radius. Points inside are left as they
+// are, and the result depends on the position alone, so a fork point shared by two lines moves
+// alike on both.
+Eigen::Vector3d pull_into_lumen(const DistanceGrid& grid, const Eigen::Vector3d& p, double h) {
+  DistanceSample d = grid.sample(p, GridInterpolation::CatmullRom);
+  if (d.distance_mm < 0.0) return p;
+  Eigen::Vector3d q = p;
+  for (int it = 0; it < 8 && !(d.distance_mm <= -0.5 * h); ++it) {
+    const double g2 = d.gradient.squaredNorm();
+    if (!(g2 > 1e-6)) break;
+    const Eigen::Vector3d next = q - (d.distance_mm + 0.5 * h) / g2 * d.gradient;
+    if (!next.allFinite() || (next - q).norm() > 2.0 * h + std::abs(d.distance_mm)) break;
+    q = next;
+    d = grid.sample(q, GridInterpolation::CatmullRom);
+  }
+  return d.distance_mm < 0.0 ? q : p;
+}
+
+// Replaces every radius that is not finite and > 0 (a probe outside the lumen, a crop plane with
+// no wall hit) by linear interpolation between the nearest valid ones along the line, or the
+// nearest one beyond the last; with none valid, half a voxel (the thinnest lumen a grid shows).
+void fill_invalid_radii(std::vector<double>& radius, const std::vector<double>& arcs, double h) {
+  auto valid = [](double r) { return std::isfinite(r) && r > 0.0; };
+  const int n = static_cast<int>(radius.size());
+  int prev = -1;
+  for (int i = 0; i < n; ++i) {
+    if (valid(radius[i])) {
+      prev = i;
+      continue;
+    }
+    int next = i + 1;
+    while (next < n && !valid(radius[next])) ++next;
+    for (int k = i; k < next; ++k) {
+      if (prev >= 0 && next < n) {
+        const double len = arcs[next] - arcs[prev];
+        const double f = len > 0.0 ? (arcs[k] - arcs[prev]) / len : 0.5;
+        radius[k] = radius[prev] + f * (radius[next] - radius[prev]);
+      } else {
+        radius[k] = prev >= 0 ? radius[prev] : next < n ? radius[next] : 0.5 * h;
+      }
+    }
+    i = next - 1;
+  }
+}
+
 // Splits `line` at the sorted arcs (strictly inside (0, length)).
 std::vector<Polyline> split_at_arcs(const Polyline& line, const std::vector<double>& cuts) {
   std::vector<Polyline> pieces;
@@ -982,6 +1030,13 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
     const double rho = std::max(-grid.distance(j0, GridInterpolation::CatmullRom), h);
     bridge_junction(paths[p.parent].line, p.line, j0, rho, grid, step_c, p.join_point);
   }
+  // Inner points, and forks, outside the lumen are moved into it; the ends stay on their opening,
+  // cap or crop plane (the wall there).
+  for (Path& p : paths) {
+    if (p.dropped) continue;
+    for (std::size_t i = p.parent < 0 ? 1 : 0; i + 1 < p.line.size(); ++i) p.line[i] = pull_into_lumen(grid, p.line[i], h);
+    p.join_point = pull_into_lumen(grid, p.join_point, h);
+  }
   lap("ends_and_junctions");
 
   // 7. Nodes, branches, resampling and radii.
@@ -1092,6 +1147,7 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
       for (int i = at_end ? n - 1 : 0; i != inner; i += dir) radius[i] = radius[inner];
     }
     const std::vector<double> probe_arcs = polyline_arcs(probe), line_arcs = polyline_arcs(line);
+    fill_invalid_radii(radius, probe_arcs, h);
     const double scale = probe_arcs.back() > 0.0 ? probe_arcs.back() / std::max(line_arcs.back(), 1e-300) : 0.0;
     std::vector<CentrelinePoint>& pts = seg_points[s];
     pts.resize(line.size());
