@@ -205,6 +205,29 @@ Eigen::Vector3d direction_at(const Polyline& l, int i, int dir, int span) {
   return d.norm() > 0.0 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d::Zero();
 }
 
+// A given end (source or target) off the duct's axis: the centred line runs from the point to
+// the medial line within a voxel or two, a hook (on the aorta sample a 90 degree turn within a
+// millimetre, 1 mm off the axis). The line now leaves the point along the duct's axis (the
+// centred line's direction `length_mm` on) and joins the centred line there by a cubic Hermite
+// curve: an offset d is taken up with a curvature of at most 6 d / length^2.
+void ease_given_end(Polyline& line, bool at_end, double length_mm, double step) {
+  if (line.size() < 3) return;
+  if (at_end) std::reverse(line.begin(), line.end());
+  const std::vector<double> arcs = polyline_arcs(line);
+  const int n = static_cast<int>(line.size());
+  int k = 1;
+  while (k < n - 1 && arcs[k] < length_mm) ++k;
+  const int span = std::max(2, static_cast<int>(std::lround(0.5 * length_mm / step)));
+  const Eigen::Vector3d axis = direction_at(line, k, +1, span);
+  if (k < n - 1 && axis.norm() > 0.0 && 2.0 * arcs[k] <= arcs.back()) {
+    Polyline out{line.front()};
+    append_hermite(out, line.front(), axis, line[k], axis, step);
+    out.insert(out.end(), line.begin() + k + 1, line.end());
+    line = out;
+  }
+  if (at_end) std::reverse(line.begin(), line.end());
+}
+
 // A blind end: the minimal path ends at the voxel farthest from the source, on the wall: at the
 // apex of a round cap, or in a corner of a lumen cropped flat (the duct goes on beyond the
 // segmentation, as in a level set cut between seed planes).
@@ -961,7 +984,9 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
         }
         break;
       }
-      case EndKind::Given: break;
+      case EndKind::Given:
+        ease_given_end(p.line, at_end, 2.0 * scale, step_c);
+        break;
     }
   };
   for (Path& p : paths) {
