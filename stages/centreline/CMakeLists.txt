@@ -6,6 +6,12 @@ add_library(endoproto_centreline STATIC
   duct_ends.cpp
   centring.cpp
   polyline_ops.cpp
+  find_ends.cpp
+  path_tree.cpp
+  centre_paths.cpp
+  path_ends.cpp
+  junctions.cpp
+  branch_radii.cpp
   extract_centreline.cpp
   metrics.cpp)
 target_include_directories(endoproto_centreline PUBLIC ${PROJECT_SOURCE_DIR})

@@ -23,6 +23,8 @@
 //  6. A junction slides to where the child leaves the parent's centred line; leaf branches
 //     shorter than max(min_branch_length_mm, 2 radii of the parent at the junction) are pruned.
 //  7. Resampling at step_mm; radius = largest sphere inside the wall (centring.hpp).
+// Each step is a function of its own (stages/centreline/centreline_steps.hpp, one file per step),
+// called in this order by extract_centreline.
 // Cost: O(N log N) in the lumen's voxel count N for the paths, O(L) in the centreline length
 // for the centring; no work is proportional to the grid's size beyond one scan of it.
 #pragma once

@@ -116,4 +116,21 @@ Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& t) {
   return t.cross(a).normalized();
 }
 
+void append_hermite(Polyline& out, const Eigen::Vector3d& a, const Eigen::Vector3d& ta, const Eigen::Vector3d& b,
+                    const Eigen::Vector3d& tb, double step) {
+  const double chord = (b - a).norm();
+  const int n = std::max(1, static_cast<int>(std::lround(chord / step)));
+  for (int k = 1; k <= n; ++k) {
+    const double u = double(k) / n, u2 = u * u, u3 = u2 * u;
+    out.push_back((2 * u3 - 3 * u2 + 1) * a + (u3 - 2 * u2 + u) * chord * ta + (-2 * u3 + 3 * u2) * b +
+                  (u3 - u2) * chord * tb);
+  }
+}
+
+Eigen::Vector3d direction_at(const Polyline& l, int i, int dir, int span) {
+  const int j = std::clamp(i + dir * span, 0, static_cast<int>(l.size()) - 1);
+  const Eigen::Vector3d d = dir > 0 ? Eigen::Vector3d(l[j] - l[i]) : Eigen::Vector3d(l[i] - l[j]);
+  return d.norm() > 0.0 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d::Zero();
+}
+
 }  // namespace endoproto

@@ -39,6 +39,16 @@ struct PolylineProjection {
 };
 PolylineProjection project_on_polyline(const Polyline& p, const Eigen::Vector3d& q);
 
+// Cubic Hermite curve from a (unit tangent ta) to b (tb), a excluded, b included, appended to
+// `out` at about `step` spacing; tangents scaled by the chord, so a straight configuration gives
+// a straight line.
+void append_hermite(Polyline& out, const Eigen::Vector3d& a, const Eigen::Vector3d& ta, const Eigen::Vector3d& b,
+                    const Eigen::Vector3d& tb, double step);
+
+// Unit direction of a polyline at vertex i looking towards increasing (dir > 0) or decreasing
+// index, over up to `span` vertices; zero when those vertices coincide.
+Eigen::Vector3d direction_at(const Polyline& l, int i, int dir, int span);
+
 // Unit vector perpendicular to t (t need not be unit).
 Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& t);
 

@@ -1,0 +1,123 @@
+// Step 4 of the centreline: each path smoothed, resampled and centred (centreline_steps.hpp).
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+#include "stages/centreline/centreline_steps.hpp"
+#include "stages/centreline/centring.hpp"
+
+namespace endoproto::centreline_steps {
+
+namespace {
+
+// The local duct radius along the path: a running maximum of the voxel depths over about two
+// typical radii (at an opening's plane or a cap the depth is only the distance to it); `typical`
+// receives the median depth (at least a voxel).
+std::vector<double> local_radius(const std::vector<double>& depth, double h, double& typical_out) {
+  std::vector<double> sorted = depth;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double typical = std::max(sorted[sorted.size() / 2], h);
+  const std::size_t reach = 3 + static_cast<std::size_t>(std::ceil(2.0 * typical / h));
+  std::vector<double> local(depth.size());
+  for (std::size_t i = 0; i < depth.size(); ++i) {
+    double m = depth[i];
+    for (std::size_t j = i >= reach ? i - reach : 0; j < std::min(depth.size(), i + reach + 1); ++j)
+      m = std::max(m, depth[j]);
+    local[i] = std::max(m, h);
+  }
+  typical_out = typical;
+  return local;
+}
+
+// The path's voxel centres, its ends at the given points, and the voxels' depths.
+Polyline path_points(const LumenVoxels& lumen, const ImageGeometry& g, const DuctEnd& source, const EndRecord& target,
+                     Path& p, std::vector<double>& depth) {
+  Polyline pts;
+  for (const std::int32_t v : p.voxels) {
+    pts.push_back(voxel_position(g, lumen, v));
+    depth.push_back(lumen.depth_mm[v]);
+  }
+  if (p.parent < 0 && source.kind == EndKind::Given) {
+    pts.front() = source.position_mm;
+    p.fixed_first = true;
+  }
+  if (p.parent >= 0) p.fixed_first = true;  // the junction: placed by step 6
+  if (target.end.kind == EndKind::Given) {
+    pts.back() = target.end.position_mm;
+    p.fixed_last = true;
+  }
+  return pts;
+}
+
+// One path's centred line, every step_c, and its expected radius per point.
+void centre_path(const DistanceGrid& grid, const LumenVoxels& lumen, const DuctEnd& source, const EndRecord& target,
+                 int threads, double step_c, Path& p) {
+  const ImageGeometry& g = grid.geometry;
+  const double h = g.spacing_mm.minCoeff();
+  std::vector<double> depth;
+  const Polyline pts = path_points(lumen, g, source, target, p, depth);
+  double typical = h;
+  const std::vector<double> local = local_radius(depth, h, typical);
+  const int presmooth = std::clamp(static_cast<int>(std::lround(typical / h)), 1, 6);
+  Polyline line = smooth_moving_average(pts, presmooth);
+  const std::vector<double> voxel_arcs = polyline_arcs(line);
+  line = resample_uniform(line, step_c);
+  if ((pts.back() - pts.front()).norm() == 0.0 && pts.size() <= 2) line = {pts.front(), pts.back()};
+  // Expected radius per resampled point, from the voxel it came from.
+  auto scale_at = [&](const Polyline& l) {
+    std::vector<double> s(l.size());
+    const std::vector<double> arcs = polyline_arcs(l);
+    const double total = arcs.empty() ? 0.0 : arcs.back();
+    const double vtotal = voxel_arcs.empty() ? 0.0 : voxel_arcs.back();
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      const double target_arc = total > 0.0 ? arcs[i] / total * vtotal : 0.0;
+      const std::size_t k = static_cast<std::size_t>(
+          std::lower_bound(voxel_arcs.begin(), voxel_arcs.end(), target_arc) - voxel_arcs.begin());
+      s[i] = local[std::min(k, local.size() - 1)];
+    }
+    return s;
+  };
+  const int baseline = std::max(1, static_cast<int>(std::lround(0.5 * typical / step_c)));
+  for (int pass = 0; pass < 2; ++pass) {
+    const std::vector<Eigen::Vector3d> tangent = polyline_tangents(line, baseline);
+    const std::vector<double> scale = scale_at(line);
+    Polyline centred = line;
+    const std::size_t n = line.size();
+    std::vector<char> ok(n, 1);
+    parallel_for(n, threads, [&](std::size_t i) {
+      if ((i == 0 && p.fixed_first) || (i + 1 == n && p.fixed_last)) return;
+      const CrossSection cs = centre_cross_section(grid, line[i], tangent[i], scale[i], 2);
+      if (cs.ok) centred[i] = cs.centre;
+      ok[i] = cs.ok;
+    });
+    // At an opening the last sections are cut by the border and may fail to centre: those
+    // points are dropped (step 6 runs the line on to the border along its tangent).
+    auto open_end = [](EndKind k) { return k == EndKind::Opening || k == EndKind::Cap; };
+    if (open_end(target.end.kind)) {
+      std::size_t keep = centred.size();
+      while (keep > 2 && !ok[keep - 1]) --keep;
+      centred.resize(keep);
+    }
+    if (p.parent < 0 && open_end(source.kind)) {
+      std::size_t drop = 0;
+      while (centred.size() - drop > 2 && !ok[drop]) ++drop;
+      centred.erase(centred.begin(), centred.begin() + static_cast<std::ptrdiff_t>(drop));
+    }
+    // The first pass smooths away the voxel path's kinks; the last leaves the centred points as
+    // they are, since a moving average would pull them to the inside of every bend.
+    line = resample_uniform(pass == 0 ? smooth_moving_average(centred, 1) : centred, step_c);
+    if (line.size() < 2) line.push_back(line.back());
+  }
+  p.line = line;
+  p.scale_mm = scale_at(line);
+}
+
+}  // namespace
+
+void centre_paths(const DistanceGrid& grid, const LumenVoxels& lumen, const DuctEnd& source,
+                  const std::vector<EndRecord>& targets, int threads, std::vector<Path>& paths) {
+  const double step_c = centring_step(grid.geometry);
+  for (Path& p : paths) centre_path(grid, lumen, source, targets[p.end], threads, step_c, p);
+}
+
+}  // namespace endoproto::centreline_steps
