@@ -22,16 +22,32 @@ namespace {
 
 using testing::ScratchDir;
 
+// Devoxelises `input` (a file of the aorta folder) with `args` into dir; false (with a failure)
+// when the program is missing or fails.
+bool devoxelise(const ScratchDir& dir, const std::string& input, const std::string& args, DistanceGrid& grid,
+                SurfaceMesh& mesh) {
+  if (!testing::fs::exists(testing::program_path("endoproto-devoxelise"))) {
+    ADD_FAILURE() << "endoproto-devoxelise is not built";
+    return false;
+  }
+  const testing::RunResult dev = testing::run_program("endoproto-devoxelise",
+      (testing::aorta_dir() / input).string() + " " + args + " --mesh " + (dir / "aorta.vtp") + " --grid " +
+          (dir / "aorta.nrrd"));
+  if (dev.exit_code != 0) {
+    ADD_FAILURE() << dev.err;
+    return false;
+  }
+  grid = read_distance_grid(dir / "aorta.nrrd");
+  mesh = read_mesh(dir / "aorta.vtp");
+  return true;
+}
+
 TEST(CentrelineAorta, MatchesVmtkOnTheDevoxelisedLevelSet) {
   if (!testing::have_aorta()) GTEST_SKIP() << "no " << testing::aorta_dir();
-  ASSERT_TRUE(testing::fs::exists(testing::program_path("endoproto-devoxelise"))) << "endoproto-devoxelise is not built";
   const ScratchDir dir("centreline-aorta");
-  const testing::RunResult dev = testing::run_program("endoproto-devoxelise",
-      (testing::aorta_dir() / "aorta-final-levelset.mha").string() + " --inside below --iso 0 --mesh " +
-          (dir / "aorta.vtp") + " --grid " + (dir / "aorta.nrrd"));
-  ASSERT_EQ(dev.exit_code, 0) << dev.err;
-  const DistanceGrid grid = read_distance_grid(dir / "aorta.nrrd");
-  const SurfaceMesh mesh = read_mesh(dir / "aorta.vtp");
+  DistanceGrid grid;
+  SurfaceMesh mesh;
+  if (!devoxelise(dir, "aorta-final-levelset.mha", "--inside below --iso 0", grid, mesh)) return;
   CentrelineOptions options;
   options.where = "aorta.nrrd";
   const CentrelineResult r = extract_centreline(grid, options, &mesh);
@@ -129,14 +145,10 @@ double degrees_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 // although the source lies about 1 mm off it.
 TEST(CentrelineAorta, CaseCentrelineIsAsSmoothAsVmtksAndStartsAlongTheAxis) {
   if (!testing::have_aorta()) GTEST_SKIP() << "no " << testing::aorta_dir();
-  ASSERT_TRUE(testing::fs::exists(testing::program_path("endoproto-devoxelise"))) << "endoproto-devoxelise is not built";
   const ScratchDir dir("centreline-aorta-case");
-  const testing::RunResult dev = testing::run_program("endoproto-devoxelise",
-      (testing::aorta_dir() / "aorta.mha").string() + " --iso 1050 --smooth 1 --seed=-218.85,-174.02,18.0 --mesh " +
-          (dir / "aorta.vtp") + " --grid " + (dir / "aorta.nrrd"));
-  ASSERT_EQ(dev.exit_code, 0) << dev.err;
-  const DistanceGrid grid = read_distance_grid(dir / "aorta.nrrd");
-  const SurfaceMesh mesh = read_mesh(dir / "aorta.vtp");
+  DistanceGrid grid;
+  SurfaceMesh mesh;
+  if (!devoxelise(dir, "aorta.mha", "--iso 1050 --smooth 1 --seed=-218.85,-174.02,18.0", grid, mesh)) return;
   CentrelineOptions options;
   options.where = "aorta.nrrd";
   options.source_mm = Eigen::Vector3d(-222.1, -175.9, 21.7);
