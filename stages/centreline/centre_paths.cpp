@@ -49,6 +49,58 @@ Polyline path_points(const LumenVoxels& lumen, const ImageGeometry& g, const Duc
   return pts;
 }
 
+// Bridges the stretches where the centred points run backwards: inside a junction that one path
+// crosses alone (no fork to bridge) the sections are oblique and two lumens wide, and their
+// centres land up to a radius along the duct, so the centred line folds back on itself (on the
+// aorta sample from the source to one iliac end, 8 mm back and forth three times). A point runs
+// backwards when it lies behind the last one before it along the uncentred line's chord over
+// +-span vertices, which no bend within the duct reverses. Each such stretch, grown by span / 2
+// points on either side, is replaced by a cubic Hermite curve between its ends along those chords.
+void bridge_folds(const Polyline& line, Polyline& centred, std::vector<char>& ok, int span, double tolerance,
+                  double step, bool keep_last) {
+  const int n = static_cast<int>(centred.size());
+  if (n < 3) return;
+  auto ahead = [&](int i) -> Eigen::Vector3d {
+    return line[std::min(n - 1, i + span)] - line[std::max(0, i - span)];
+  };
+  std::vector<char> back(centred.size(), 0);
+  int last = 0;
+  bool folded = false;
+  for (int i = 1; i < n; ++i) {
+    if ((centred[i] - centred[last]).dot(ahead(i).normalized()) > -tolerance || (i == n - 1 && keep_last)) {
+      last = i;
+    } else {
+      back[i] = 1;
+      folded = true;
+    }
+  }
+  if (!folded) return;
+  Polyline out;
+  std::vector<char> out_ok;
+  const int grow = std::max(1, span / 2);
+  for (int i = 0; i < n;) {
+    int j = i;
+    while (j < n && !back[j]) ++j;
+    if (j == n) {
+      out.insert(out.end(), centred.begin() + i, centred.end());
+      out_ok.insert(out_ok.end(), ok.begin() + i, ok.end());
+      break;
+    }
+    int k = j;
+    while (k < n && back[k]) ++k;
+    const int lo = std::max(i == 0 ? 0 : i, j - 1 - grow), hi = std::min(n - 1, k + grow);
+    out.insert(out.end(), centred.begin() + i, centred.begin() + lo + 1);
+    out_ok.insert(out_ok.end(), ok.begin() + i, ok.begin() + lo + 1);
+    const Eigen::Vector3d ta = ahead(lo).normalized(), tb = ahead(hi).normalized();
+    append_hermite(out, centred[lo], ta, centred[hi], tb, step);
+    out_ok.resize(out.size(), 1);
+    out_ok.back() = ok[hi];
+    i = hi + 1;
+  }
+  centred = out;
+  ok = out_ok;
+}
+
 // One path's centred line, every step_c, and its expected radius per point.
 void centre_path(const DistanceGrid& grid, const LumenVoxels& lumen, const DuctEnd& source, const EndRecord& target,
                  int threads, double step_c, Path& p) {
@@ -90,6 +142,8 @@ void centre_path(const DistanceGrid& grid, const LumenVoxels& lumen, const DuctE
       if (cs.ok) centred[i] = cs.centre;
       ok[i] = cs.ok;
     });
+    bridge_folds(line, centred, ok, std::max(2, static_cast<int>(std::lround(2.0 * typical / step_c))),
+                 0.25 * typical, step_c, p.fixed_last);
     // At an opening the last sections are cut by the border and may fail to centre: those
     // points are dropped (step 6 runs the line on to the border along its tangent).
     auto open_end = [](EndKind k) { return k == EndKind::Opening || k == EndKind::Cap; };

@@ -204,6 +204,29 @@ TEST(CentrelineAorta, CaseCentrelineIsAsSmoothAsVmtksAndStartsAlongTheAxis) {
     EXPECT_LE(max_a, 2.0 * max_b) << "end " << k;
     EXPECT_LE(head_max_a, 2.0 * head_max_b + 0.05) << "end " << k;
   }
+  // One target only (VMTK's left iliac end): no fork to bridge, the path crosses the bifurcation
+  // through sections two lumens wide, where the centred line folded back on itself (curvature
+  // 6.8 /mm).
+  {
+    CentrelineOptions one = options;
+    one.targets_mm = {options.targets_mm[1]};
+    const Centreline left = extract_centreline(grid, one, &mesh).centreline;
+    int end = -1, vend = -1;
+    for (std::size_t j = 0; j < left.nodes.size(); ++j)
+      if (left.nodes[j].kind == NodeKind::End) end = static_cast<int>(j);
+    ASSERT_GE(end, 0);
+    for (std::size_t j = 0; j < vmtk.nodes.size(); ++j)
+      if (vmtk.nodes[j].kind == NodeKind::End &&
+          (vend < 0 || (vmtk.nodes[j].position_mm - left.nodes[end].position_mm).norm() <
+                           (vmtk.nodes[vend].position_mm - left.nodes[end].position_mm).norm()))
+        vend = static_cast<int>(j);
+    const std::vector<double> ka = curvature(path_to(left, end), 0.5), kb = curvature(path_to(vmtk, vend), 0.5);
+    const double max_a = *std::max_element(ka.begin(), ka.end()), max_b = *std::max_element(kb.begin(), kb.end());
+    std::printf("aorta case, one target (left iliac end): curvature max %.3f /mm (VMTK %.3f), 95th percentile %.3f "
+                "(VMTK %.3f)\n", max_a, max_b, percentile(ka, 0.95), percentile(kb, 0.95));
+    EXPECT_LE(percentile(ka, 0.95), 1.5 * percentile(kb, 0.95));
+    EXPECT_LE(max_a, 2.0 * max_b);
+  }
   CentrelineMetricsOptions mo;
   mo.clip_to_reference = true;
   const CentrelineMetrics m = compare_centrelines(ours, vmtk, mo);
