@@ -56,8 +56,10 @@ Polyline path_points(const LumenVoxels& lumen, const ImageGeometry& g, const Duc
 // backwards when it lies behind the last one before it along the uncentred line's chord over
 // +-span vertices, which no bend within the duct reverses. Each such stretch, grown by span / 2
 // points on either side, is replaced by a cubic Hermite curve between its ends along those chords.
+// Within fork_reach of a fork of the tree (`forks`) the line is left as it is: step 6 rebuilds it
+// there (bridge_junction), from the centred points.
 void bridge_folds(const Polyline& line, Polyline& centred, std::vector<char>& ok, int span, double tolerance,
-                  double step, bool keep_last) {
+                  double step, bool keep_last, const std::vector<Eigen::Vector3d>& forks, double fork_reach) {
   const int n = static_cast<int>(centred.size());
   if (n < 3) return;
   auto ahead = [&](int i) -> Eigen::Vector3d {
@@ -66,7 +68,13 @@ void bridge_folds(const Polyline& line, Polyline& centred, std::vector<char>& ok
   std::vector<char> back(centred.size(), 0);
   int last = 0;
   bool folded = false;
+  auto near_fork = [&](const Eigen::Vector3d& q) {
+    for (const Eigen::Vector3d& f : forks)
+      if ((q - f).norm() <= fork_reach) return true;
+    return false;
+  };
   for (int i = 1; i < n; ++i) {
+    if (near_fork(line[i])) continue;
     if ((centred[i] - centred[last]).dot(ahead(i).normalized()) > -tolerance || (i == n - 1 && keep_last)) {
       last = i;
     } else {
@@ -103,7 +111,7 @@ void bridge_folds(const Polyline& line, Polyline& centred, std::vector<char>& ok
 
 // One path's centred line, every step_c, and its expected radius per point.
 void centre_path(const DistanceGrid& grid, const LumenVoxels& lumen, const DuctEnd& source, const EndRecord& target,
-                 int threads, double step_c, Path& p) {
+                 const std::vector<Eigen::Vector3d>& forks, int threads, double step_c, Path& p) {
   const ImageGeometry& g = grid.geometry;
   const double h = g.spacing_mm.minCoeff();
   std::vector<double> depth;
@@ -143,7 +151,7 @@ void centre_path(const DistanceGrid& grid, const LumenVoxels& lumen, const DuctE
       ok[i] = cs.ok;
     });
     bridge_folds(line, centred, ok, std::max(2, static_cast<int>(std::lround(2.0 * typical / step_c))),
-                 0.25 * typical, step_c, p.fixed_last);
+                 0.25 * typical, step_c, p.fixed_last, forks, 3.0 * typical);
     // At an opening the last sections are cut by the border and may fail to centre: those
     // points are dropped (step 6 runs the line on to the border along its tangent).
     auto open_end = [](EndKind k) { return k == EndKind::Opening || k == EndKind::Cap; };
@@ -171,7 +179,16 @@ void centre_path(const DistanceGrid& grid, const LumenVoxels& lumen, const DuctE
 void centre_paths(const DistanceGrid& grid, const LumenVoxels& lumen, const DuctEnd& source,
                   const std::vector<EndRecord>& targets, int threads, std::vector<Path>& paths) {
   const double step_c = centring_step(grid.geometry);
-  for (Path& p : paths) centre_path(grid, lumen, source, targets[p.end], threads, step_c, p);
+  // Where each path meets its parent or a child: the first voxel of every child.
+  std::vector<std::vector<Eigen::Vector3d>> forks(paths.size());
+  for (const Path& p : paths)
+    if (p.parent >= 0) {
+      const Eigen::Vector3d f = voxel_position(grid.geometry, lumen, p.voxels.front());
+      forks[static_cast<std::size_t>(p.parent)].push_back(f);
+      forks[static_cast<std::size_t>(&p - paths.data())].push_back(f);
+    }
+  for (std::size_t i = 0; i < paths.size(); ++i)
+    centre_path(grid, lumen, source, targets[paths[i].end], forks[i], threads, step_c, paths[i]);
 }
 
 }  // namespace endoproto::centreline_steps
