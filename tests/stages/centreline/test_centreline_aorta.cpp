@@ -206,7 +206,7 @@ TEST(CentrelineAorta, CaseCentrelineIsAsSmoothAsVmtksAndStartsAlongTheAxis) {
   }
   // One target only (VMTK's left iliac end): no fork to bridge, the path crosses the bifurcation
   // through sections two lumens wide, where the centred line folded back on itself (curvature
-  // 6.8 /mm).
+  // max 5.4 /mm by this measure, 95th percentile 0.51; now 1.9 and 0.29).
   {
     CentrelineOptions one = options;
     one.targets_mm = {options.targets_mm[1]};
