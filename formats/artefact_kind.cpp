@@ -42,7 +42,7 @@ ArtefactKind detect_artefact_kind(const std::filesystem::path& path, bool for_wr
     return ArtefactKind::Volume;
   const std::string ext = file_extension(path);
   if (ext == ".mha" || ext == ".mhd" || ext == ".nii" || ext == ".nii.gz" || ext == ".nrrd" ||
-      ext == ".nhdr")
+      ext == ".nhdr" || (ext == ".dcm" && !for_writing))
     return ArtefactKind::Volume;
   if (ext == ".stl" || ext == ".ply" || ext == ".obj") return ArtefactKind::Mesh;
   if (ext == ".csv" || ext == ".mrk.json") return ArtefactKind::Centreline;

@@ -33,8 +33,8 @@ static std::string compose(std::string_view where, std::string_view field, std::
   return s;
 }
 
-FormatError::FormatError(std::string_view where, std::string_view field, std::string_view what)
-    : std::runtime_error(compose(where, field, what)), where_(where), field_(field) {}
+FormatError::FormatError(std::string_view where, std::string_view field, std::string_view what, std::string detail)
+    : std::runtime_error(compose(where, field, what)), where_(where), field_(field), detail_(std::move(detail)) {}
 
 void fail(std::string_view where, std::string_view field, std::string_view what) {
   throw FormatError(where, field, what);

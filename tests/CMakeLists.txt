@@ -36,7 +36,7 @@ foreach(t ${ENDOPROTO_FORMAT_TESTS})
 endforeach()
 # These tests write their fixtures with OpenCV and GDCM directly, whose headers endoproto_formats
 # keeps private.
-foreach(t test_slice_stack test_dicom_series test_png_encode)
+foreach(t test_slice_stack test_dicom_series test_dicom_multiframe test_png_encode)
   if(TARGET ${t})
     target_link_libraries(${t} PRIVATE opencv_core opencv_imgcodecs gdcmMSFF)
   endif()

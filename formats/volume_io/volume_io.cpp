@@ -35,18 +35,21 @@ bool folder_holds_dicom(const fs::path& folder) {
   return false;
 }
 
-const char* const kReadable = ".mha .mhd .nrrd .nhdr .nii .nii.gz .hdr, a folder of slices or DICOM files, or a glob";
+const char* const kReadable =
+    ".mha .mhd .nrrd .nhdr .nii .nii.gz .hdr .dcm, a folder of slices or DICOM files, or a glob";
 
 }  // namespace
 
 Volume read_volume(const fs::path& path, const VolumeReadOptions& options) {
   std::error_code ec;
-  if (!is_glob(path) && fs::is_directory(path, ec)) {
-    if (folder_holds_dicom(path)) return read_dicom_series(path, options.limits);
-    return read_slice_stack(path, options);
-  }
-  if (is_glob(path)) return read_slice_stack(path, options);
+  const bool folder = !is_glob(path) && fs::is_directory(path, ec);
   const std::string ext = file_extension(path);
+  if (folder && folder_holds_dicom(path)) return read_dicom_series(path, options.limits, options.dicom_series);
+  if (!folder && !is_glob(path) && (ext == ".dcm" || (fs::is_regular_file(path, ec) && has_dicm_preamble(path))))
+    return read_dicom_file(path, options.limits, options.dicom_series);
+  if (!options.dicom_series.empty())
+    fail(path.string(), "--series", "chooses a DICOM series, and this input is not DICOM");
+  if (folder || is_glob(path)) return read_slice_stack(path, options);
   if (ext == ".mha" || ext == ".mhd") return read_metaimage(path, options.limits);
   if (ext == ".nrrd" || ext == ".nhdr") return read_nrrd(path, options.limits);
   if (ext == ".nii" || ext == ".nii.gz" || ext == ".hdr") return read_nifti(path, options.limits);
@@ -68,7 +71,7 @@ bool is_volume_path(const fs::path& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return true;
   const std::string ext = file_extension(path);
-  for (const char* e : {".mha", ".mhd", ".nrrd", ".nhdr", ".nii", ".nii.gz", ".hdr"})
+  for (const char* e : {".mha", ".mhd", ".nrrd", ".nhdr", ".nii", ".nii.gz", ".hdr", ".dcm"})
     if (ext == e) return true;
   return false;
 }

@@ -4,6 +4,7 @@
 //   .nrrd .nhdr         NRRD (raw or gzip; "space directions"/"space origin", LPS or RAS space)
 //   folder or glob      a stack of 2D slices (8/16-bit PNG or TIFF, multipage TIFF), natural sort
 //   folder of .dcm      a DICOM series (GDCM), sorted by ImagePositionPatient
+//   .dcm file           one DICOM file: an enhanced multi-frame volume, or a single slice
 // Every reader returns geometry in LPS mm and validates sizes against ReadLimits before it
 // allocates; every writer writes to a temporary name and renames.
 #pragma once
@@ -24,6 +25,10 @@ struct VolumeReadOptions {
   // Slice stacks only (they carry no geometry): voxel spacing, origin and direction to use.
   Eigen::Vector3d slice_spacing_mm{1.0, 1.0, 1.0};
   Eigen::Vector3d slice_origin_mm{0.0, 0.0, 0.0};
+  // DICOM only: the series to read from a folder holding several (an export of a whole study):
+  // its SeriesInstanceUID, its SeriesNumber or its SeriesDescription (letter case ignored), tried
+  // in that order. Empty: the folder must hold one series. Refused on any other input.
+  std::string dicom_series;
 };
 
 struct VolumeWriteOptions {
@@ -56,13 +61,28 @@ Volume read_slice_stack(const std::filesystem::path& pattern, const VolumeReadOp
 // slice_NNNN.png files beyond the new depth are removed; other files are left alone. float32
 // volumes are refused (use a volume format).
 void write_slice_stack(const std::filesystem::path& folder, const Volume& v);
-// Every file in `folder` that GDCM parses as a single-frame grey image is a slice; other files are
-// skipped; all must share one SeriesInstanceUID, Rows/Columns, PixelSpacing and orientation.
-// Slices are ordered along the normal (row cosine x column cosine), which becomes k; i runs along
-// the row cosine, j along the column cosine; origin = first slice's ImagePositionPatient (DICOM is
-// LPS mm already). Uneven or tilted stacks are refused (tolerance: 0.01 mm or 1% of the spacing,
-// whichever is larger). RescaleSlope/Intercept other than 1/0 give float32 modality values.
-Volume read_dicom_series(const std::filesystem::path& folder, const ReadLimits& limits = default_limits());
+// Every file in `folder` that GDCM parses as a grey image is part of a series (SeriesInstanceUID).
+// Other files are skipped. A folder of several series is refused, listing each (number,
+// description, columns x rows x slices, spacing, UID), unless `series` names one (see
+// VolumeReadOptions::dicom_series); an unknown name is refused with the same listing.
+// A series is either single-frame slices sharing Rows/Columns, PixelSpacing and orientation, or
+// one multi-frame file (read_dicom_file). Slices (or frames) are ordered along the normal (row
+// cosine x column cosine), which becomes k; i runs along the row cosine, j along the column
+// cosine; origin = first slice's ImagePositionPatient (DICOM is LPS mm already). Uneven or tilted
+// stacks are refused (tolerance: 0.01 mm or 1% of the spacing, whichever is larger).
+// RescaleSlope/Intercept other than 1/0 give float32 modality values. Pixels in any transfer
+// syntax GDCM decodes (native little or big endian, deflate, RLE, JPEG baseline and lossless,
+// JPEG-LS, JPEG 2000) read the same.
+Volume read_dicom_series(const std::filesystem::path& folder, const ReadLimits& limits = default_limits(),
+                         const std::string& series = {});
+// One DICOM file. An enhanced multi-frame image (Enhanced CT/MR Image Storage: a whole volume in
+// one file) is placed frame by frame from its per-frame and shared functional groups (Plane
+// Position, Plane Orientation, Pixel Measures, Pixel Value Transformation), its frames ordered
+// along the normal and checked for even spacing as a series' slices are; one without that
+// geometry is refused naming the missing sequence. A single-frame file is a volume of one slice.
+// `series`, when given, must name the file's series.
+Volume read_dicom_file(const std::filesystem::path& path, const ReadLimits& limits = default_limits(),
+                       const std::string& series = {});
 
 // True when `path` names something read_volume can read (used by endoproto-convert).
 bool is_volume_path(const std::filesystem::path& path);

@@ -1,4 +1,5 @@
 #include "stages/common/cli_main.hpp"
+#include "formats/error.hpp"
 #include "stages/common/memory_limit.hpp"
 
 #include <unistd.h>
@@ -39,6 +40,12 @@ void add_common_flags(CLI::App& app, CommonFlags& flags) {
   app.add_option("--log-json", flags.log_json,
                  "Append machine-readable events (start, progress, outputs, end), one JSON object per line, to this file");
   add_memory_limit_flag(app);
+}
+
+void add_series_flag(CLI::App& app, std::string& series) {
+  app.add_option("--series", series,
+                 "DICOM folder holding several series: the one to read, by SeriesInstanceUID, SeriesNumber or "
+                 "SeriesDescription (without it such a folder is refused with a list of its series)");
 }
 
 void log_event(std::string_view event, nlohmann::json fields) {
@@ -85,6 +92,7 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
     return kUsage;
   } catch (const std::exception& e) {
     std::cerr << app.get_name() << ": " << e.what() << "\n";
+    if (const auto* f = dynamic_cast<const FormatError*>(&e)) std::cerr << f->detail();
     log_event("end", {{"exit_code", int(kFailure)}, {"wall_time_s", wall()}, {"error", e.what()}});
     return kFailure;
   }

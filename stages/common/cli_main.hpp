@@ -47,6 +47,10 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 // True when progress should be drawn on stderr: a terminal, and not --quiet.
 bool show_progress(const CommonFlags& flags);
 
+// Adds --series to a program that reads a volume: which DICOM series of a folder holding several
+// to read (VolumeReadOptions::dicom_series).
+void add_series_flag(CLI::App& app, std::string& series);
+
 // Appends one event to the --log-json file (no-op without it). `fields` must be a JSON object.
 void log_event(std::string_view event, nlohmann::json fields = nlohmann::json::object());
 

@@ -24,7 +24,9 @@ ConvertResult convert_file(const std::filesystem::path& input, const std::filesy
   std::ostringstream summary;
   switch (result.kind) {
     case ArtefactKind::Volume: {
-      const Volume v = read_volume(input);
+      VolumeReadOptions ro;
+      ro.dicom_series = options.dicom_series;
+      const Volume v = read_volume(input, ro);
       write_volume(output, v);
       const auto& s = v.geometry.size;
       summary << "volume " << s[0] << "x" << s[1] << "x" << s[2] << " " << pixel_type_name(v.pixel_type());

@@ -15,6 +15,8 @@ struct ConvertOptions {
   // Frame of point coordinates written to mesh and centreline outputs. Volume files always carry
   // their own geometry (MetaImage/NRRD in LPS, NIfTI in RAS as its standard demands).
   Frame output_frame = Frame::LPS;
+  // DICOM input holding several series: the one to read (VolumeReadOptions::dicom_series).
+  std::string dicom_series;
 };
 
 struct ConvertResult {

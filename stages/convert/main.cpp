@@ -6,7 +6,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "Convert a volume (.mha .mhd .nrrd .nhdr .nii .nii.gz, slice folder or glob, DICOM folder), "
+      "Convert a volume (.mha .mhd .nrrd .nhdr .nii .nii.gz, slice folder or glob, DICOM folder or .dcm file), "
       "mesh (.vtp .stl .ply .obj) or centreline (.vtp .csv .json .mrk.json) to another "
       "encoding, chosen by the output extension. Points are LPS mm inside endoproto.",
       "endoproto-convert"};
@@ -23,11 +23,14 @@ int main(int argc, char** argv) {
                  "(VMTK and most vascular tools write RAS)")
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
+  std::string series;
+  endoproto::cli::add_series_flag(app, series);
 
   return endoproto::cli::run(app, argc, argv, [&] {
     endoproto::ConvertOptions options;
     options.output_frame = *endoproto::parse_frame(frame);
     options.input_frame = *endoproto::parse_frame(input_frame);
+    options.dicom_series = series;
     const auto result = endoproto::convert_file(input, output, options);
     if (!common.quiet) std::cout << result.summary << "\n";
     return 0;

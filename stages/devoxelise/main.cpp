@@ -164,6 +164,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
   app.add_option("--slice-spacing", slice_spacing_text, "SX,SY,SZ in mm for slice folders, which carry no geometry");
+  std::string series;
+  cli::add_series_flag(app, series);
   cli::CommonFlags common;
   cli::add_common_flags(app, common);
   return cli::run(app, argc, argv, [&]() -> int {
@@ -197,6 +199,7 @@ int main(int argc, char** argv) {
     params.where = input;
 
     VolumeReadOptions read_options;
+    read_options.dicom_series = series;
     if (!slice_spacing_text.empty()) read_options.slice_spacing_mm = parse_xyz(slice_spacing_text, "--slice-spacing");
     std::vector<StepTime> timings;
     auto t0 = Clock::now();

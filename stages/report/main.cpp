@@ -51,6 +51,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--size", size, "Pixels along the longer image side")->check(CLI::Range(16, 8192))->capture_default_str();
   app.add_option("--window", window_text, "Grey window LOW,HIGH (default: 0.5 and 99.5 percentiles)");
+  std::string series;
+  cli::add_series_flag(app, series);
 
   return cli::run(app, argc, argv, [&] {
     std::vector<PlaneKind> planes;
@@ -75,7 +77,9 @@ int main(int argc, char** argv) {
       window = GreyWindow{lo, hi};
     }
 
-    const Volume volume = read_volume(volume_path);
+    VolumeReadOptions read_options;
+    read_options.dicom_series = series;
+    const Volume volume = read_volume(volume_path, read_options);
     std::optional<Volume> mask;
     if (!mask_path.empty()) mask = read_volume(mask_path);
     std::optional<Centreline> centreline;

@@ -9,7 +9,11 @@
 #include <gdcmDataElement.h>
 #include <gdcmDataSet.h>
 #include <gdcmFile.h>
+#include <gdcmImageChangeTransferSyntax.h>
+#include <gdcmImageReader.h>
+#include <gdcmImageWriter.h>
 #include <gdcmItem.h>
+#include <gdcmReader.h>
 #include <gdcmSequenceOfItems.h>
 #include <gdcmTag.h>
 #include <gdcmTransferSyntax.h>
@@ -63,6 +67,7 @@ struct SliceSpec {
   int pixel_representation = 0;
   int bits_stored = 16;
   std::string series_uid = "1.2.826.0.1.3680043.2.1125.77.1";
+  std::string series_number, series_description;  // written when not empty
   std::string slope, intercept;  // written when not empty
   std::string frames;            // NumberOfFrames, written when not empty
   int instance_number = 1;
@@ -124,6 +129,8 @@ void write_slice(const fs::path& path, const SliceSpec& s, int index) {
   put(ds, 0x0010, 0x0010, gdcm::VR::PN, "Phantom^Synthetic");
   put(ds, 0x0020, 0x000d, gdcm::VR::UI, "1.2.826.0.1.3680043.2.1125.77.3");
   put(ds, 0x0020, 0x000e, gdcm::VR::UI, s.series_uid);
+  if (!s.series_number.empty()) put(ds, 0x0020, 0x0011, gdcm::VR::IS, s.series_number);
+  if (!s.series_description.empty()) put(ds, 0x0008, 0x103e, gdcm::VR::LO, s.series_description);
   put(ds, 0x0020, 0x0013, gdcm::VR::IS, std::to_string(s.instance_number));
   put(ds, 0x0020, 0x0032, gdcm::VR::DS, ds3(s.position));
   put(ds, 0x0020, 0x0037, gdcm::VR::DS, ds3(kRowCosine) + "\\" + ds3(kColumnCosine));
@@ -330,14 +337,85 @@ TEST(DicomSeries, MixedSizesNameTheFileAndField) {
   expect_error([&] { read_dicom_series(d); }, {odd, ": Rows:", "5 rows"});
 }
 
-TEST(DicomSeries, TwoSeriesInOneFolderAreRefused) {
-  const fs::path d = scratch_dir();
+// A scanner's export: the angiogram beside a localiser of three 8 x 5 slices 10 mm apart.
+std::vector<SliceSpec> export_folder() {
   auto s = regular_series();
-  auto other = regular_series();
-  for (auto& slice : other) slice.series_uid = "1.2.826.0.1.3680043.2.1125.77.9";
-  s.insert(s.end(), other.begin(), other.end());
-  write_series(d, s);
-  expect_error([&] { read_dicom_series(d); }, {d.string(), "SeriesInstanceUID", "2 series"});
+  for (auto& slice : s) {
+    slice.series_number = "5";
+    slice.series_description = "CTA Thorax 1.25mm";
+  }
+  for (int k = 0; k < 3; ++k) {
+    SliceSpec l;
+    l.position = kOrigin + k * 10.0 * kNormal;
+    l.rows = 5;
+    l.columns = 8;
+    l.series_uid = "1.2.826.0.1.3680043.2.1125.77.9";
+    l.series_number = "1";
+    l.series_description = "Localiser";
+    l.pixel = [](int, int) { return std::uint16_t(7); };
+    s.push_back(l);
+  }
+  return s;
+}
+
+TEST(DicomSeries, SeveralSeriesAreRefusedWithTheirListing) {
+  const fs::path d = scratch_dir();
+  write_series(d, export_folder());
+  try {
+    read_dicom_series(d);
+    ADD_FAILURE() << "expected a FormatError";
+  } catch (const FormatError& e) {
+    EXPECT_EQ(std::string(e.what()), d.string() + ": SeriesInstanceUID: 2 series in one folder; choose one with "
+                                                  "--series and its SeriesInstanceUID, SeriesNumber or SeriesDescription:");
+    // The lines printed after it: one per series, by series number, with its size (columns x
+    // rows x slices) and spacing (i x j x k).
+    EXPECT_EQ(e.detail(),
+              "  series 1 \"Localiser\": 8 x 5 x 3, spacing 0.9 x 0.7 x 10 mm, 3 files, UID "
+              "1.2.826.0.1.3680043.2.1125.77.9\n"
+              "  series 5 \"CTA Thorax 1.25mm\": 6 x 4 x 6, spacing 0.9 x 0.7 x 1.25 mm, 6 files, UID "
+              "1.2.826.0.1.3680043.2.1125.77.1\n");
+  }
+}
+
+TEST(DicomSeries, SeriesIsChosenByUidNumberOrDescription) {
+  const fs::path d = scratch_dir();
+  write_series(d, export_folder());
+  for (const char* name : {"1.2.826.0.1.3680043.2.1125.77.1", "5", "CTA Thorax 1.25mm", "cta thorax 1.25MM"}) {
+    SCOPED_TRACE(name);
+    VolumeReadOptions o;
+    o.dicom_series = name;
+    const Volume v = read_volume(d, o);
+    expect_geometry(v);
+    EXPECT_EQ(v.value(3, 2, 5), stored(3, 2, 5));
+  }
+  for (const char* name : {"1.2.826.0.1.3680043.2.1125.77.9", "1", "Localiser"}) {
+    const Volume v = read_dicom_series(d, default_limits(), name);
+    EXPECT_EQ(v.geometry.size, (std::array<std::int64_t, 3>{8, 5, 3})) << name;
+    EXPECT_NEAR(v.geometry.spacing_mm[2], 10.0, 1e-9);
+  }
+}
+
+TEST(DicomSeries, UnknownSeriesIsRefusedNamingIt) {
+  const fs::path d = scratch_dir();
+  write_series(d, export_folder());
+  try {
+    read_dicom_series(d, default_limits(), "Arterial phase");
+    ADD_FAILURE() << "expected a FormatError";
+  } catch (const FormatError& e) {
+    EXPECT_EQ(std::string(e.what()), d.string() + ": --series: no series is \"Arterial phase\" (by SeriesInstanceUID, "
+                                                  "SeriesNumber or SeriesDescription); the 2 here:");
+    EXPECT_EQ(e.detail().rfind("  series 1 \"Localiser\": ", 0), 0u) << e.detail();
+    EXPECT_NE(e.detail().find("\n  series 5 \"CTA Thorax 1.25mm\": "), std::string::npos) << e.detail();
+  }
+  // A folder of one series, and a value that is not its own.
+  const fs::path one = d / "one";
+  fs::create_directories(one);
+  write_series(one, regular_series());
+  expect_error([&] { read_dicom_series(one, default_limits(), "7"); }, {one.string(), "--series", "\"7\""});
+  // On an input that is not DICOM.
+  VolumeReadOptions o;
+  o.dicom_series = "5";
+  expect_error([&] { read_volume(one / "scan.mha", o); }, {"scan.mha: --series:", "not DICOM"});
 }
 
 TEST(DicomSeries, MultiFrameIsRefused) {
@@ -409,6 +487,52 @@ TEST(DicomSeries, ImplicitVrAndSequencesReadTheSame) {
     const Volume v = read_dicom_series(d);
     expect_geometry(v);
     EXPECT_EQ(v.value(3, 2, 5), stored(3, 2, 5)) << syntax;
+  }
+}
+
+// GDCM re-encodes each slice of a series in one transfer syntax; the series reads the same voxels
+// in every one. (GDCM's JPEG 2000 encoder fails on these 6 x 4 slices: a JPEG 2000 series is made
+// from a real file in test_dicom_multiframe.)
+void transcode(const fs::path& source, const fs::path& target, gdcm::TransferSyntax::TSType syntax) {
+  gdcm::ImageReader reader;
+  reader.SetFileName(source.c_str());
+  ASSERT_TRUE(reader.Read()) << source;
+  gdcm::ImageChangeTransferSyntax change;
+  change.SetTransferSyntax(syntax);
+  change.SetInput(reader.GetImage());
+  ASSERT_TRUE(change.Change()) << gdcm::TransferSyntax::GetTSString(syntax);
+  gdcm::ImageWriter writer;
+  writer.SetFile(reader.GetFile());
+  writer.SetImage(change.GetOutput());
+  writer.SetFileName(target.c_str());
+  ASSERT_TRUE(writer.Write()) << target;
+}
+
+TEST(DicomSeries, EveryTransferSyntaxReadsTheSameVoxels) {
+  const fs::path root = scratch_dir();
+  const fs::path plain = root / "plain";
+  fs::create_directories(plain);
+  write_series(plain, regular_series());
+  for (const auto syntax : {gdcm::TransferSyntax::ExplicitVRBigEndian, gdcm::TransferSyntax::DeflatedExplicitVRLittleEndian,
+                            gdcm::TransferSyntax::RLELossless, gdcm::TransferSyntax::JPEGLosslessProcess14_1,
+                            gdcm::TransferSyntax::JPEGLSLossless}) {
+    const std::string uid = gdcm::TransferSyntax::GetTSString(syntax);
+    SCOPED_TRACE(uid);
+    const fs::path d = root / numbered("syntax-", long(syntax));
+    fs::create_directories(d);
+    for (const auto& entry : fs::directory_iterator(plain)) transcode(entry.path(), d / entry.path().filename(), syntax);
+    gdcm::Reader check;
+    check.SetFileName((d / numbered("IM", kFileOrder[0])).c_str());
+    ASSERT_TRUE(check.Read());
+    EXPECT_EQ(check.GetFile().GetHeader().GetDataSetTransferSyntax(), gdcm::TransferSyntax(syntax));
+    const Volume v = read_dicom_series(d);
+    ASSERT_EQ(v.pixel_type(), PixelType::UInt16);
+    expect_geometry(v);
+    std::int64_t differ = 0;
+    for (int k = 0; k < kSlices; ++k)
+      for (int j = 0; j < kRows; ++j)
+        for (int i = 0; i < kColumns; ++i) differ += v.value(i, j, k) != stored(i, j, k);
+    EXPECT_EQ(differ, 0);
   }
 }
 
