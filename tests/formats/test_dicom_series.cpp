@@ -22,6 +22,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -558,6 +559,44 @@ TEST(DicomSeries, ElementLongerThanTheFileIsRefusedBeforeGdcm) {
   bytes.replace(uid + 6, 2, std::string("\xf0\xff", 2));
   write_file_atomic(victim, bytes);
   expect_error([&] { read_dicom_series(d); }, {victim.string(), "element (0008,1155)", "declares 65520 bytes"});
+}
+
+// The real contrast CT of ../shared/data/tcia-pancreas-ct (134 single-frame files, implicit VR),
+// against its README: 512 x 512 x 134, pixel spacing 1.07421875 mm, slices 3 mm apart from
+// z = 85.91 to 484.91 mm, axial (identity direction), HU = stored - 1000; the file names run in
+// descending z. The top and bottom slices' voxels against GDCM's decode of their files.
+TEST(DicomSeries, RealCtSeriesReadsAsItsReadmeSays) {
+  const fs::path d = fs::path(ENDOPROTO_SHARED_DATA) / "tcia-pancreas-ct" / "dicom";
+  if (!fs::exists(d / "1-001.dcm")) {
+    if (std::getenv("CI")) FAIL() << "real data missing: " << d;
+    GTEST_SKIP() << "real data missing: " << d;
+  }
+  const Volume v = read_volume(d);
+  const ImageGeometry& g = v.geometry;
+  ASSERT_EQ(g.size, (std::array<std::int64_t, 3>{512, 512, 134}));
+  ASSERT_EQ(v.pixel_type(), PixelType::Float32);
+  EXPECT_EQ(g.spacing_mm[0], 1.07421875);
+  EXPECT_EQ(g.spacing_mm[1], 1.07421875);
+  EXPECT_NEAR(g.spacing_mm[2], 3.0, 1e-9);
+  EXPECT_NEAR(g.origin_mm[2], 85.91, 1e-9);
+  EXPECT_NEAR(g.world_from_index(Eigen::Vector3d(0, 0, 133))[2], 484.91, 1e-9);
+  EXPECT_LT((g.direction - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  for (const auto& [file, k] : {std::pair<const char*, int>{"1-001.dcm", 133}, {"1-134.dcm", 0}}) {
+    gdcm::ImageReader reader;
+    reader.SetFileName((d / file).c_str());
+    ASSERT_TRUE(reader.Read());
+    std::vector<char> buffer(reader.GetImage().GetBufferLength());
+    ASSERT_EQ(buffer.size(), 512u * 512u * 2u);
+    ASSERT_TRUE(reader.GetImage().GetBuffer(buffer.data()));
+    std::int64_t differ = 0;
+    for (int j = 0; j < 512; ++j)
+      for (int i = 0; i < 512; ++i) {
+        std::uint16_t stored;
+        std::memcpy(&stored, buffer.data() + 2 * (j * 512 + i), 2);
+        differ += v.value(i, j, k) != double(stored) - 1000.0;
+      }
+    EXPECT_EQ(differ, 0) << file;
+  }
 }
 
 // Files from real scanners (Siemens MR with private CSA headers, sequences of undefined length,
