@@ -9,6 +9,11 @@
 #include <gdcmDataElement.h>
 #include <gdcmDataSet.h>
 #include <gdcmFile.h>
+#include <gdcmImageChangeTransferSyntax.h>
+#include <gdcmImageReader.h>
+#include <gdcmImageWriter.h>
+#include <gdcmItem.h>
+#include <gdcmSequenceOfItems.h>
 #include <gdcmTag.h>
 #include <gdcmTransferSyntax.h>
 #include <gdcmVR.h>
@@ -206,7 +211,93 @@ void dicom_seed(const std::string& name, const DicomSpec& s) {
   if (!w.Write()) throw std::runtime_error("cannot write " + path.string());
 }
 
+// A sequence element of undefined length holding one item per data set.
+gdcm::DataElement sequence(std::uint16_t group, std::uint16_t element, const std::vector<gdcm::DataSet>& items) {
+  gdcm::SmartPointer<gdcm::SequenceOfItems> sq = new gdcm::SequenceOfItems;
+  sq->SetLengthToUndefined();
+  for (const gdcm::DataSet& ds : items) {
+    gdcm::Item item;
+    item.SetVLToUndefined();
+    item.SetNestedDataSet(ds);
+    sq->AddItem(item);
+  }
+  gdcm::DataElement de(gdcm::Tag(group, element));
+  de.SetVR(gdcm::VR::SQ);
+  de.SetValue(*sq);
+  de.SetVLToUndefined();
+  return de;
+}
+
+// An enhanced MR of 3 frames of 3 x 4, its geometry in the functional groups (frames written out
+// of order along the normal), and the same file RLE-compressed: they reach the multi-frame reader.
+void multiframe_seeds() {
+  constexpr int rows = 3, columns = 4, frames = 3;
+  gdcm::Writer w;
+  gdcm::File& file = w.GetFile();
+  file.GetHeader().SetDataSetTransferSyntax(gdcm::TransferSyntax::ExplicitVRLittleEndian);
+  gdcm::DataSet& ds = file.GetDataSet();
+  put(ds, 0x0008, 0x0016, gdcm::VR::UI, "1.2.840.10008.5.1.4.1.1.4.1");  // Enhanced MR Image Storage
+  put(ds, 0x0008, 0x0018, gdcm::VR::UI, "1.2.826.0.1.3680043.2.1125.88.2.9");
+  put(ds, 0x0008, 0x0060, gdcm::VR::CS, "MR");
+  put(ds, 0x0020, 0x000d, gdcm::VR::UI, "1.2.826.0.1.3680043.2.1125.88.3");
+  put(ds, 0x0020, 0x000e, gdcm::VR::UI, "1.2.826.0.1.3680043.2.1125.88.9");
+  put_us(ds, 0x0028, 0x0002, 1);
+  put(ds, 0x0028, 0x0004, gdcm::VR::CS, "MONOCHROME2");
+  put(ds, 0x0028, 0x0008, gdcm::VR::IS, std::to_string(frames));
+  put_us(ds, 0x0028, 0x0010, rows);
+  put_us(ds, 0x0028, 0x0011, columns);
+  put_us(ds, 0x0028, 0x0100, 16);
+  put_us(ds, 0x0028, 0x0101, 12);
+  put_us(ds, 0x0028, 0x0102, 11);
+  put_us(ds, 0x0028, 0x0103, 0);
+  gdcm::DataSet orientation, measures, rescale, shared;
+  put(orientation, 0x0020, 0x0037, gdcm::VR::DS, "0.6\\0.8\\0\\-0.48\\0.36\\0.8");
+  put(measures, 0x0028, 0x0030, gdcm::VR::DS, "0.7\\0.9");
+  put(measures, 0x0018, 0x0050, gdcm::VR::DS, "1.5");
+  put(rescale, 0x0028, 0x1052, gdcm::VR::DS, "-1024");
+  put(rescale, 0x0028, 0x1053, gdcm::VR::DS, "0.5");
+  shared.Insert(sequence(0x0020, 0x9116, {orientation}));
+  shared.Insert(sequence(0x0028, 0x9110, {measures}));
+  shared.Insert(sequence(0x0028, 0x9145, {rescale}));
+  ds.Insert(sequence(0x5200, 0x9229, {shared}));
+  std::vector<gdcm::DataSet> per_frame(frames);
+  const char* positions[frames] = {"-101.54\\36.53\\12.9", "-102.5\\37.25\\12", "-100.58\\35.81\\13.8"};
+  for (int n = 0; n < frames; ++n) {
+    gdcm::DataSet position;
+    put(position, 0x0020, 0x0032, gdcm::VR::DS, positions[n]);
+    per_frame[n].Insert(sequence(0x0020, 0x9113, {position}));
+  }
+  ds.Insert(sequence(0x5200, 0x9230, per_frame));
+  std::string pixels;
+  for (int n = 0; n < rows * columns * frames; ++n) {
+    pixels += static_cast<char>(n * 23);
+    pixels += static_cast<char>((n * 5) & 0x0f);
+  }
+  gdcm::DataElement pd(gdcm::Tag(0x7fe0, 0x0010));
+  pd.SetVR(gdcm::VR::OW);
+  pd.SetByteValue(pixels.data(), static_cast<std::uint32_t>(pixels.size()));
+  ds.Insert(pd);
+  const fs::path path = seed("dicom", "enhanced-mr.dcm");
+  w.SetFileName(path.c_str());
+  if (!w.Write()) throw std::runtime_error("cannot write " + path.string());
+
+  gdcm::ImageReader reader;
+  reader.SetFileName(path.c_str());
+  gdcm::ImageChangeTransferSyntax change;
+  change.SetTransferSyntax(gdcm::TransferSyntax::RLELossless);
+  if (!reader.Read()) throw std::runtime_error("cannot read " + path.string());
+  change.SetInput(reader.GetImage());
+  if (!change.Change()) throw std::runtime_error("cannot RLE-compress " + path.string());
+  gdcm::ImageWriter rle;
+  rle.SetFile(reader.GetFile());
+  rle.SetImage(change.GetOutput());
+  const fs::path rle_path = seed("dicom", "enhanced-mr-rle.dcm");
+  rle.SetFileName(rle_path.c_str());
+  if (!rle.Write()) throw std::runtime_error("cannot write " + rle_path.string());
+}
+
 void dicom_seeds() {
+  multiframe_seeds();
   dicom_seed("u16-explicit.dcm", {});
   dicom_seed("s16-implicit.dcm", {16, 1, true, "", ""});
   dicom_seed("u8.dcm", {8, 0, false, "", ""});
