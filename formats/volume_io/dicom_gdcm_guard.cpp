@@ -18,16 +18,13 @@
 #include <vector>
 
 #include "formats/error.hpp"
+#include "formats/volume_io/dicom_values.hpp"
 
 namespace endoproto::dicom {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-const gdcm::Tag kRows(0x0028, 0x0010);
-const gdcm::Tag kColumns(0x0028, 0x0011);
-const gdcm::Tag kPixelData(0x7fe0, 0x0010);
 
 // The GDCM calls the reader makes on one file, in the same order: the header up to the pixels,
 // then, for an image (one frame or many), the decoded pixels. Failures GDCM reports are left to

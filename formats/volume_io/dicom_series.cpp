@@ -32,7 +32,6 @@ namespace {
 const gdcm::Tag kSeriesInstanceUid(0x0020, 0x000e);
 const gdcm::Tag kSeriesNumber(0x0020, 0x0011);
 const gdcm::Tag kSeriesDescription(0x0008, 0x103e);
-const gdcm::Tag kPixelData(0x7fe0, 0x0010);
 
 // One image file of a folder, after its header pass.
 struct DicomFile {
@@ -85,7 +84,7 @@ std::optional<DicomFile> read_header(const fs::path& path, const ReadLimits& lim
     return std::nullopt;
   }
   const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
-  if (!ds.FindDataElement(gdcm::Tag(0x0028, 0x0010)) || !ds.FindDataElement(gdcm::Tag(0x0028, 0x0011))) {
+  if (!ds.FindDataElement(kRows) || !ds.FindDataElement(kColumns)) {
     gdcm::MediaStorage storage;
     storage.SetFromFile(reader.GetFile());
     if (!gdcm::MediaStorage::IsImage(storage)) return std::nullopt;  // DICOM without pixels, such as a DICOMDIR

@@ -11,6 +11,11 @@
 
 namespace endoproto::dicom {
 
+// Tags more than one of the readers' files need.
+inline const gdcm::Tag kRows(0x0028, 0x0010);
+inline const gdcm::Tag kColumns(0x0028, 0x0011);
+inline const gdcm::Tag kPixelData(0x7fe0, 0x0010);
+
 // Raw value bytes of an element, or nullopt when absent, empty or not a plain value (a sequence).
 std::optional<std::string> raw_value(const gdcm::DataSet& ds, const gdcm::Tag& tag);
 

@@ -6,15 +6,11 @@
 // the same image, and the DICOM placement rule (PS3.3 C.7.6.2.1.1) for geometry the test writes.
 #include <gtest/gtest.h>
 
-#include <gdcmDataElement.h>
 #include <gdcmDataSet.h>
 #include <gdcmImage.h>
 #include <gdcmImageReader.h>
-#include <gdcmItem.h>
 #include <gdcmReader.h>
-#include <gdcmSequenceOfItems.h>
 #include <gdcmTag.h>
-#include <gdcmVR.h>
 #include <gdcmWriter.h>
 
 #include <Eigen/Geometry>
@@ -28,6 +24,8 @@
 
 #include "formats/error.hpp"
 #include "formats/volume_io/volume_io.hpp"
+#include "tests/formats/volume_fixtures.hpp"
+#include "tests/support/dicom_elements.hpp"
 #include "tests/support/scratch.hpp"
 
 namespace fs = std::filesystem;
@@ -47,18 +45,11 @@ fs::path samples_dir() { return fs::path(ENDOPROTO_SHARED_DATA) / "dicom-samples
     }                                                                                       \
   } while (0)
 
-// `one_line`: the message is a single line (refusals that list series go on over further lines).
-void expect_error(const std::function<void()>& read, const std::vector<std::string>& parts, bool one_line = true) {
-  try {
-    read();
-    ADD_FAILURE() << "expected a FormatError";
-  } catch (const FormatError& e) {
-    const std::string msg = e.what();
-    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
-    if (one_line) {
-      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
-    }
-  }
+// The FormatError `read` throws holds every one of `parts`, on one line.
+void expect_error(const std::function<void()>& read, const std::vector<std::string>& parts) {
+  const std::string msg = endoproto::test::format_error_of(read);
+  for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+  EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
 }
 
 // GDCM's own decode of a file: dimensions and the host-order buffer of every frame.
@@ -89,35 +80,14 @@ GdcmImage gdcm_image(const fs::path& path) {
   return g;
 }
 
-gdcm::DataElement text_element(std::uint16_t group, std::uint16_t element, gdcm::VR vr, std::string value) {
-  if (value.size() % 2) value += ' ';
-  gdcm::DataElement de(gdcm::Tag(group, element));
-  de.SetVR(vr);
-  de.SetByteValue(value.data(), static_cast<std::uint32_t>(value.size()));
-  return de;
-}
-
-gdcm::DataElement sequence(const gdcm::Tag& tag, const std::vector<gdcm::DataSet>& items) {
-  gdcm::SmartPointer<gdcm::SequenceOfItems> sq = new gdcm::SequenceOfItems;
-  sq->SetLengthToUndefined();
-  for (const gdcm::DataSet& ds : items) {
-    gdcm::Item item;
-    item.SetVLToUndefined();
-    item.SetNestedDataSet(ds);
-    sq->AddItem(item);
-  }
-  gdcm::DataElement de(tag);
-  de.SetVR(gdcm::VR::SQ);
-  de.SetValue(*sq);
-  de.SetVLToUndefined();
-  return de;
-}
+using endoproto::testing::dicom_sequence;
+using endoproto::testing::dicom_text;
 
 // One functional group: a sequence of one item holding `elements`.
 gdcm::DataElement group(std::uint16_t g, std::uint16_t e, const std::vector<gdcm::DataElement>& elements) {
   gdcm::DataSet item;
   for (const auto& de : elements) item.Insert(de);
-  return sequence(gdcm::Tag(g, e), {item});
+  return dicom_sequence(g, e, {item});
 }
 
 std::string decimal(double x) {
@@ -144,16 +114,16 @@ void write_with_geometry(const fs::path& source, const fs::path& target, unsigne
   ASSERT_TRUE(reader.Read()) << source;
   gdcm::DataSet& ds = reader.GetFile().GetDataSet();
   gdcm::DataSet shared;
-  shared.Insert(group(0x0020, 0x9116, {text_element(0x0020, 0x0037, gdcm::VR::DS, ds3(kRow) + "\\" + ds3(kColumn))}));
-  shared.Insert(group(0x0028, 0x9110, {text_element(0x0028, 0x0030, gdcm::VR::DS,
+  shared.Insert(group(0x0020, 0x9116, {dicom_text(0x0020, 0x0037, gdcm::VR::DS, ds3(kRow) + "\\" + ds3(kColumn))}));
+  shared.Insert(group(0x0028, 0x9110, {dicom_text(0x0028, 0x0030, gdcm::VR::DS,
                                                     decimal(kRowSpacing) + "\\" + decimal(kColumnSpacing)),
-                                       text_element(0x0018, 0x0088, gdcm::VR::DS, decimal(kFrameGap))}));
+                                       dicom_text(0x0018, 0x0088, gdcm::VR::DS, decimal(kFrameGap))}));
   std::vector<gdcm::DataSet> per_frame(frames);
   for (unsigned n = 0; n < frames; ++n)
-    per_frame[n].Insert(group(0x0020, 0x9113, {text_element(0x0020, 0x0032, gdcm::VR::DS,
+    per_frame[n].Insert(group(0x0020, 0x9113, {dicom_text(0x0020, 0x0032, gdcm::VR::DS,
                                                             ds3(kOrigin + kStackPosition[n] * kFrameGap * kNormal))}));
-  ds.Replace(sequence(gdcm::Tag(0x5200, 0x9229), {shared}));
-  ds.Replace(sequence(gdcm::Tag(0x5200, 0x9230), per_frame));
+  ds.Replace(dicom_sequence(0x5200, 0x9229, {shared}));
+  ds.Replace(dicom_sequence(0x5200, 0x9230, per_frame));
   gdcm::Writer writer;
   writer.SetFile(reader.GetFile());
   writer.SetFileName(target.c_str());
@@ -318,8 +288,8 @@ TEST(DicomMultiframe, Jpeg2000SeriesDecodes) {
     reader.SetFileName(source.c_str());
     ASSERT_TRUE(reader.Read());
     gdcm::DataSet& ds = reader.GetFile().GetDataSet();
-    ds.Replace(text_element(0x0020, 0x0032, gdcm::VR::DS, ds3(origin + 6.6 * normal)));
-    ds.Replace(text_element(0x0008, 0x0018, gdcm::VR::UI, "1.2.826.0.1.3680043.2.1125.77.99"));
+    ds.Replace(dicom_text(0x0020, 0x0032, gdcm::VR::DS, ds3(origin + 6.6 * normal)));
+    ds.Replace(dicom_text(0x0008, 0x0018, gdcm::VR::UI, "1.2.826.0.1.3680043.2.1125.77.99"));
     gdcm::Writer writer;
     writer.SetFile(reader.GetFile());
     writer.SetFileName((d / "b.dcm").c_str());
@@ -344,7 +314,7 @@ TEST(DicomMultiframe, MultiframeFileInAFolderIsChosenBySeries) {
   const fs::path d = kScratch.test_dir();
   write_with_geometry(samples_dir() / "emri_small_RLE.dcm", d / "enhanced.dcm", 10);
   fs::copy_file(samples_dir() / "eCT_Supplemental.dcm", d / "ct.dcm");
-  expect_error([&] { read_volume(d); }, {d.string(), ": SeriesInstanceUID: 2 series in one folder", "--series"}, false);
+  expect_error([&] { read_volume(d); }, {d.string(), ": SeriesInstanceUID: 2 series in one folder", "--series"});
   VolumeReadOptions o;
   o.dicom_series = "301";  // emri's SeriesNumber
   const Volume v = read_volume(d, o);

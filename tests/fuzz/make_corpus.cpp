@@ -12,8 +12,6 @@
 #include <gdcmImageChangeTransferSyntax.h>
 #include <gdcmImageReader.h>
 #include <gdcmImageWriter.h>
-#include <gdcmItem.h>
-#include <gdcmSequenceOfItems.h>
 #include <gdcmTag.h>
 #include <gdcmTransferSyntax.h>
 #include <gdcmVR.h>
@@ -38,6 +36,7 @@
 #include "formats/volume_io/volume_io.hpp"
 #include "formats/vtk/polydata.hpp"
 #include "formats/zlib_codec.hpp"
+#include "tests/support/dicom_elements.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -211,22 +210,7 @@ void dicom_seed(const std::string& name, const DicomSpec& s) {
   if (!w.Write()) throw std::runtime_error("cannot write " + path.string());
 }
 
-// A sequence element of undefined length holding one item per data set.
-gdcm::DataElement sequence(std::uint16_t group, std::uint16_t element, const std::vector<gdcm::DataSet>& items) {
-  gdcm::SmartPointer<gdcm::SequenceOfItems> sq = new gdcm::SequenceOfItems;
-  sq->SetLengthToUndefined();
-  for (const gdcm::DataSet& ds : items) {
-    gdcm::Item item;
-    item.SetVLToUndefined();
-    item.SetNestedDataSet(ds);
-    sq->AddItem(item);
-  }
-  gdcm::DataElement de(gdcm::Tag(group, element));
-  de.SetVR(gdcm::VR::SQ);
-  de.SetValue(*sq);
-  de.SetVLToUndefined();
-  return de;
-}
+using endoproto::testing::dicom_sequence;
 
 // An enhanced MR of 3 frames of 3 x 4, its geometry in the functional groups (frames written out
 // of order along the normal), and the same file RLE-compressed: they reach the multi-frame reader.
@@ -256,18 +240,18 @@ void multiframe_seeds() {
   put(measures, 0x0018, 0x0050, gdcm::VR::DS, "1.5");
   put(rescale, 0x0028, 0x1052, gdcm::VR::DS, "-1024");
   put(rescale, 0x0028, 0x1053, gdcm::VR::DS, "0.5");
-  shared.Insert(sequence(0x0020, 0x9116, {orientation}));
-  shared.Insert(sequence(0x0028, 0x9110, {measures}));
-  shared.Insert(sequence(0x0028, 0x9145, {rescale}));
-  ds.Insert(sequence(0x5200, 0x9229, {shared}));
+  shared.Insert(dicom_sequence(0x0020, 0x9116, {orientation}));
+  shared.Insert(dicom_sequence(0x0028, 0x9110, {measures}));
+  shared.Insert(dicom_sequence(0x0028, 0x9145, {rescale}));
+  ds.Insert(dicom_sequence(0x5200, 0x9229, {shared}));
   std::vector<gdcm::DataSet> per_frame(frames);
   const char* positions[frames] = {"-101.54\\36.53\\12.9", "-102.5\\37.25\\12", "-100.58\\35.81\\13.8"};
   for (int n = 0; n < frames; ++n) {
     gdcm::DataSet position;
     put(position, 0x0020, 0x0032, gdcm::VR::DS, positions[n]);
-    per_frame[n].Insert(sequence(0x0020, 0x9113, {position}));
+    per_frame[n].Insert(dicom_sequence(0x0020, 0x9113, {position}));
   }
-  ds.Insert(sequence(0x5200, 0x9230, per_frame));
+  ds.Insert(dicom_sequence(0x5200, 0x9230, per_frame));
   std::string pixels;
   for (int n = 0; n < rows * columns * frames; ++n) {
     pixels += static_cast<char>(n * 23);
