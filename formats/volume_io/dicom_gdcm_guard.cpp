@@ -29,14 +29,14 @@ namespace {
 // The GDCM calls the reader makes on one file, in the same order: the header up to the pixels,
 // then, for an image (one frame or many), the decoded pixels. Failures GDCM reports are left to
 // the real pass.
-void exercise_gdcm(const fs::path& path, const ReadLimits& limits) {
+void exercise_gdcm(const fs::path& path, const ReadLimits& limits, GdcmCheck what) {
   try {
     std::error_code ec;
     const auto size = fs::file_size(path, ec);
     if (ec || static_cast<std::int64_t>(size) > limits.max_bytes) return;
     gdcm::Reader header;
     header.SetFileName(path.c_str());
-    if (!header.ReadUpToTag(kPixelData)) return;
+    if (!header.ReadUpToTag(kPixelData) || what == GdcmCheck::Headers) return;
     const gdcm::DataSet& ds = header.GetFile().GetDataSet();
     if (!ds.FindDataElement(kRows) || !ds.FindDataElement(kColumns)) return;
     gdcm::ImageReader reader;
@@ -64,7 +64,7 @@ void exercise_gdcm(const fs::path& path, const ReadLimits& limits) {
 
 // The child only calls GDCM and _exit, which stays safe in a multi-threaded parent with glibc's
 // fork-aware malloc.
-void check_gdcm_survives(const std::vector<fs::path>& files, const ReadLimits& limits) {
+void check_gdcm_survives(const std::vector<fs::path>& files, const ReadLimits& limits, GdcmCheck what) {
   if (files.empty()) return;
   int fds[2];
   if (::pipe(fds) != 0) fail(files[0].parent_path().string(), "", "cannot create a pipe to check the files");
@@ -81,7 +81,7 @@ void check_gdcm_survives(const std::vector<fs::path>& files, const ReadLimits& l
     if (null_fd >= 0) ::dup2(null_fd, 2);  // GDCM's warnings are printed once, by the real pass
     for (std::uint32_t n = 0; n < files.size(); ++n) {
       if (::write(fds[1], &n, sizeof n) != sizeof n) ::_exit(2);
-      exercise_gdcm(files[n], limits);
+      exercise_gdcm(files[n], limits, what);
     }
     const std::uint32_t done = 0xffffffffu;
     if (::write(fds[1], &done, sizeof done) != sizeof done) ::_exit(2);

@@ -209,7 +209,11 @@ Volume read_series(const Series& s, const std::string& where, const ReadLimits& 
     if (static_cast<std::int64_t>(planes.size()) > limits.max_axis)
       fail(where, "files", "more than " + std::to_string(limits.max_axis) + " slices");
   }
-  return read_stack_voxels(stack_planes(std::move(planes), where, limits));
+  const Stack stack = stack_planes(std::move(planes), where, limits);
+  std::vector<fs::path> paths;
+  for (const DicomFile* f : s.files) paths.push_back(f->path);
+  check_gdcm_survives(paths, limits, GdcmCheck::Pixels);
+  return read_stack_voxels(stack);
 }
 
 }  // namespace
@@ -235,7 +239,7 @@ Volume read_dicom_series(const fs::path& folder, const ReadLimits& limits, const
     if (fault && has_dicm_magic(f)) fail(f.string(), fault->field, fault->message);
     return fault.has_value();
   });
-  check_gdcm_survives(paths, limits);
+  check_gdcm_survives(paths, limits, GdcmCheck::Headers);
 
   std::vector<DicomFile> files;
   for (const fs::path& f : paths) {
@@ -257,7 +261,7 @@ Volume read_dicom_file(const fs::path& path, const ReadLimits& limits, const std
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) fail(where, "", "is not a file");
   if (const auto fault = dicom_layout_fault(path)) fail(where, fault->field, fault->message);
-  check_gdcm_survives({path}, limits);
+  check_gdcm_survives({path}, limits, GdcmCheck::Headers);
   const auto header = read_header(path, limits);
   if (!header) fail(where, "DataSet", "is not a DICOM image");
   const std::vector<DicomFile> files{*header};

@@ -107,8 +107,10 @@ constexpr double kFrameGap = 1.2, kRowSpacing = 0.9, kColumnSpacing = 0.7;
 const unsigned kStackPosition[10] = {4, 9, 0, 7, 2, 5, 1, 8, 3, 6};  // of frame n
 
 // Copies `source` to `target` with shared Plane Orientation and Pixel Measures and per-frame Plane
-// Positions, its pixels (in whatever transfer syntax) untouched.
-void write_with_geometry(const fs::path& source, const fs::path& target, unsigned frames) {
+// Positions, its pixels (in whatever transfer syntax) untouched. `per_frame_rescale`: frame n also
+// gets a Pixel Value Transformation of slope n + 1 and intercept -n.
+void write_with_geometry(const fs::path& source, const fs::path& target, unsigned frames,
+                         bool per_frame_rescale = false) {
   gdcm::Reader reader;
   reader.SetFileName(source.c_str());
   ASSERT_TRUE(reader.Read()) << source;
@@ -119,9 +121,13 @@ void write_with_geometry(const fs::path& source, const fs::path& target, unsigne
                                                     decimal(kRowSpacing) + "\\" + decimal(kColumnSpacing)),
                                        dicom_text(0x0018, 0x0088, gdcm::VR::DS, decimal(kFrameGap))}));
   std::vector<gdcm::DataSet> per_frame(frames);
-  for (unsigned n = 0; n < frames; ++n)
+  for (unsigned n = 0; n < frames; ++n) {
     per_frame[n].Insert(group(0x0020, 0x9113, {dicom_text(0x0020, 0x0032, gdcm::VR::DS,
-                                                            ds3(kOrigin + kStackPosition[n] * kFrameGap * kNormal))}));
+                                                          ds3(kOrigin + kStackPosition[n] * kFrameGap * kNormal))}));
+    if (per_frame_rescale)
+      per_frame[n].Insert(group(0x0028, 0x9145, {dicom_text(0x0028, 0x1053, gdcm::VR::DS, std::to_string(n + 1)),
+                                                 dicom_text(0x0028, 0x1052, gdcm::VR::DS, "-" + std::to_string(n))}));
+  }
   ds.Replace(dicom_sequence(0x5200, 0x9229, {shared}));
   ds.Replace(dicom_sequence(0x5200, 0x9230, per_frame));
   gdcm::Writer writer;
@@ -243,6 +249,47 @@ TEST(DicomMultiframe, EveryEncodingOfOneImageReadsTheSameVoxels) {
           differ += v.value(i, j, kStackPosition[frame]) != (truth[(frame * 64 + j) * 64 + i] & 0x0fff);
     EXPECT_EQ(differ, 0);
   }
+}
+
+// Each frame's own Pixel Value Transformation applies to that frame (float32 modality values,
+// exact: stored values below 4096 times small integers).
+TEST(DicomMultiframe, PerFrameRescaleAppliesFrameByFrame) {
+  REQUIRE_SAMPLES();
+  const std::vector<std::uint16_t> truth = native_pixels(samples_dir() / "emri_small.dcm");
+  const fs::path file = kScratch.test_dir() / "rescaled.dcm";
+  write_with_geometry(samples_dir() / "emri_small_jpeg_ls_lossless.dcm", file, 10, true);
+  const Volume v = read_volume(file);
+  ASSERT_EQ(v.pixel_type(), PixelType::Float32);
+  std::int64_t differ = 0;
+  for (unsigned frame = 0; frame < 10; ++frame)
+    for (unsigned j = 0; j < 64; ++j)
+      for (unsigned i = 0; i < 64; ++i)
+        differ += v.value(i, j, kStackPosition[frame]) !=
+                  double(truth[(frame * 64 + j) * 64 + i] & 0x0fff) * (frame + 1) - double(frame);
+  EXPECT_EQ(differ, 0);
+}
+
+// The voxel limit is applied to the frames the header declares, before anything is decoded; a
+// header whose frame count disagrees with its functional groups is refused.
+TEST(DicomMultiframe, LimitsAndFrameCountAreCheckedBeforeDecoding) {
+  REQUIRE_SAMPLES();
+  const fs::path d = kScratch.test_dir();
+  write_with_geometry(samples_dir() / "emri_small_RLE.dcm", d / "a.dcm", 10);
+  ReadLimits limits;
+  limits.max_voxels = 64 * 64 * 10 - 1;
+  expect_error([&] { read_dicom_file(d / "a.dcm", limits); }, {"a.dcm", "exceeds"});
+  limits.max_voxels = 64 * 64 * 10;
+  EXPECT_EQ(read_dicom_file(d / "a.dcm", limits).geometry.size[2], 10);
+  gdcm::Reader reader;
+  reader.SetFileName((d / "a.dcm").c_str());
+  ASSERT_TRUE(reader.Read());
+  reader.GetFile().GetDataSet().Replace(dicom_text(0x0028, 0x0008, gdcm::VR::IS, "60000"));
+  gdcm::Writer writer;
+  writer.SetFile(reader.GetFile());
+  writer.SetFileName((d / "b.dcm").c_str());
+  ASSERT_TRUE(writer.Write());
+  expect_error([&] { read_volume(d / "b.dcm"); },
+               {"b.dcm: PerFrameFunctionalGroupsSequence: 10 items for 60000 frames (NumberOfFrames)"});
 }
 
 // MR2_J2KR.dcm: one 1024 x 1024 MR slice in JPEG 2000 lossless, as a file. Its data set (quoted):
