@@ -260,7 +260,10 @@ Volume read_dicom_file(const fs::path& path, const ReadLimits& limits, const std
   const std::string where = path.string();
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) fail(where, "", "is not a file");
-  if (const auto fault = dicom_layout_fault(path)) fail(where, fault->field, fault->message);
+  if (const auto fault = dicom_layout_fault(path)) {
+    if (!has_dicm_magic(path)) fail(where, "DataSet", "is not a DICOM file (no DICM preamble, no readable data set)");
+    fail(where, fault->field, fault->message);
+  }
   check_gdcm_survives({path}, limits, GdcmCheck::Headers);
   const auto header = read_header(path, limits);
   if (!header) fail(where, "DataSet", "is not a DICOM image");

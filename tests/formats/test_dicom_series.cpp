@@ -417,9 +417,13 @@ TEST(DicomSeries, UnknownSeriesIsRefusedNamingIt) {
   VolumeReadOptions o;
   o.dicom_series = "5";
   expect_error([&] { read_volume(one / "scan.mha", o); }, {"scan.mha: --series:", "not DICOM"});
+  // A file named .dcm that is not DICOM.
+  write_file_atomic(one / "notes.dcm", std::string(300, 'x'));
+  expect_error([&] { read_volume(one / "notes.dcm"); }, {"notes.dcm: DataSet: is not a DICOM file"});
 }
 
-TEST(DicomSeries, MultiFrameIsRefused) {
+// A multi-frame file is a volume of its own, not a slice of the series it names.
+TEST(DicomSeries, MultiFrameFileAmongTheSlicesOfItsSeriesIsRefused) {
   const fs::path d = scratch_dir();
   auto s = regular_series();
   s[0].frames = "3";
