@@ -9,6 +9,7 @@ target_link_libraries(endoproto_devoxelise_cgal PRIVATE endoproto_formats CGAL::
 add_library(endoproto_devoxelise STATIC
   parallel.cpp
   segment.cpp
+  seeded_segment.cpp
   isosurface.cpp
   mesh_measures.cpp
   signed_distance.cpp

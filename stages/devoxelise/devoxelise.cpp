@@ -137,7 +137,12 @@ DevoxeliseResult devoxelise(Volume volume, const DevoxeliseParams& params, const
   rep.data_max = range.max;
   clock.stop();
 
-  if (params.iso) {
+  const bool seeded = !params.seeds_mm.empty();
+  if (seeded && (params.iso || params.seed_mm))
+    fail(where, "seeds", "a seeded segmentation takes neither an iso value nor a single seed");
+  if (seeded) {
+    // The seeded method models the intensities itself.
+  } else if (params.iso) {
     const double iso = *params.iso;
     if (!std::isfinite(iso) || iso < rep.data_min || iso > rep.data_max)
       fail(where, "iso",
@@ -174,12 +179,28 @@ DevoxeliseResult devoxelise(Volume volume, const DevoxeliseParams& params, const
     fail(where, "band",
          number(rep.band_mm) + " mm is narrower than half a voxel's diagonal (" + number(min_band) +
              " mm), the least that keeps the grid exact at the wall");
-  if (params.smooth_sigma_mm > 0.0) {
+  if (seeded) {
+    clock.start("seeded");
+    SeededSegmentOptions so;
+    so.seeds_mm = params.seeds_mm;
+    so.window = params.window;
+    if (params.smooth_sigma_mm > 0.0) so.smooth_sigma_mm = params.smooth_sigma_mm;
+    rep.smooth_sigma_mm = so.smooth_sigma_mm;
+    so.threads = threads;
+    so.where = where;
+    rep.seeded.emplace();
+    std::vector<float> phi = seeded_lumen_field(f, scan, so, &*rep.seeded);
+    f.swap(phi);
+    rep.iso = rep.seeded->model.edge;
+    clock.stop();
+  } else if (params.smooth_sigma_mm > 0.0) {
     clock.start("smooth");
     gaussian_smooth(f, scan, params.smooth_sigma_mm, threads);
     clock.stop();
   }
-  if (params.iso) {
+  if (seeded) {
+    // f is already the signed field.
+  } else if (params.iso) {
     rep.iso = *params.iso;
   } else {
     clock.start("otsu");
@@ -187,11 +208,11 @@ DevoxeliseResult devoxelise(Volume volume, const DevoxeliseParams& params, const
     rep.iso_from_otsu = true;
     clock.stop();
   }
-  to_signed_field(f, rep.iso, params.inside, threads);
+  if (!seeded) to_signed_field(f, rep.iso, params.inside, threads);
 
   clock.start("segment");
-  SegmentOptions so;
-  so.seed_mm = params.seed_mm;
+  SegmentOptions so;  // with seeds, the seeded field's one negative set holds them all
+  so.seed_mm = seeded ? std::optional<Eigen::Vector3d>(params.seeds_mm[0]) : params.seed_mm;
   so.threads = threads;
   so.where = where;
   Segmentation seg = segment_lumen(f, scan, so);

@@ -26,6 +26,7 @@
 #include "stages/devoxelise/mesh_measures.hpp"
 #include "stages/devoxelise/narrow_band.hpp"
 #include "stages/devoxelise/parallel.hpp"
+#include "stages/devoxelise/seeded_segment.hpp"
 #include "stages/devoxelise/segment.hpp"
 
 namespace endoproto {
@@ -34,6 +35,11 @@ struct DevoxeliseParams {
   std::optional<double> iso;                 // intensity of the wall; none: Otsu
   InsideSide inside = InsideSide::Above;     // bright lumen; Below for a level set at iso 0
   std::optional<Eigen::Vector3d> seed_mm;    // LPS mm; none: the largest component
+  // Seeded segmentation (seeded_segment.hpp) instead of a threshold: two or more LPS mm points,
+  // the first at the source; excludes iso and seed_mm. Its smoothing is smooth_sigma_mm, 1 mm
+  // when that is 0.
+  std::vector<Eigen::Vector3d> seeds_mm;
+  std::optional<std::array<double, 2>> window;  // the seeded core window LO, HI; none: from the seeds
   double smooth_sigma_mm = 0.0;              // Gaussian pre-smoothing, 0 = none
   std::optional<double> grid_spacing_mm;     // isotropic grid spacing; none: the scan's own
   std::optional<double> band_mm;             // exact band half-width; none: 3 grid voxels
@@ -63,6 +69,7 @@ struct DevoxeliseReport {
   double band_mm = 0.0;
   int threads = 1;
   // Segmentation.
+  std::optional<SeededSegmentReport> seeded;  // with seeds_mm; iso is then the edge level
   SegmentCounts counts;
   double voxel_volume_mm3 = 0.0;
   double lumen_volume_mm3 = 0.0;  // kept voxels x voxel volume

@@ -10,6 +10,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,15 @@ Eigen::Vector3d parse_xyz(const std::string& text, const char* option) {
   return {v[0], v[1], v[2]};
 }
 
+// 'X,Y,Z;X,Y,Z;...' (LPS mm), for --seeds.
+std::vector<Eigen::Vector3d> parse_points(const std::string& text, const char* option) {
+  std::vector<Eigen::Vector3d> out;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ';');)
+    if (item.find_first_not_of(" \t") != std::string::npos) out.push_back(parse_xyz(item, option));
+  return out;
+}
+
 void require_extension(const std::string& path, const char* option, const std::set<std::string>& allowed) {
   const std::string ext = file_extension(path);
   if (allowed.count(ext)) return;
@@ -52,6 +62,26 @@ double peak_memory_mib() {
 
 nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 template <class T> nlohmann::json arr3(const std::array<T, 3>& a) { return {a[0], a[1], a[2]}; }
+
+nlohmann::json seeded_json(const SeededSegmentReport& s, const DevoxeliseParams& p) {
+  nlohmann::json seeds = nlohmann::json::array();
+  for (const auto& q : p.seeds_mm) seeds.push_back(vec(q));
+  const IntensityModel& m = s.model;
+  nlohmann::json per_seed = nlohmann::json::array();
+  for (const auto& w : m.seeds)
+    per_seed.push_back({{"median", w.median}, {"sigma", w.sigma}, {"background", w.background},
+                        {"window", {w.lo, w.hi}}, {"edge", w.edge}});
+  return {{"method", "minimal paths from the first seed, region grown within the window, a radius bound and a "
+                     "radius-adaptive opening, half-maximum edge"},
+          {"seeds_mm", seeds},
+          {"intensity_model",
+           {{"median", m.median}, {"sigma", m.sigma}, {"background", m.background}, {"window", {m.lo, m.hi}},
+            {"window_given", m.window_given}, {"edge", m.edge}, {"seeds", per_seed}}},
+          {"roi", {{"begin", arr3(s.roi_begin)}, {"size", arr3(s.roi_size)}}},
+          {"path", {{"voxels", s.path_voxels}, {"length_mm", s.path_length_mm},
+                    {"radius_mm", {{"min", s.radius_min_mm}, {"median", s.radius_median_mm}, {"max", s.radius_max_mm}}}}},
+          {"voxels", {{"window", s.window_voxels}, {"core", s.core_voxels}, {"edge", s.edge_voxels}}}};
+}
 
 nlohmann::json report_json(const DevoxeliseReport& r, const std::string& input, const DevoxeliseParams& p,
                            const std::vector<std::pair<std::string, std::string>>& outputs,
@@ -76,6 +106,11 @@ nlohmann::json report_json(const DevoxeliseReport& r, const std::string& input, 
                      {"threads", r.threads},
                      {"cleanup", p.cleanup},
                      {"remesh_edge_mm", p.cleanup ? p.cleanup_options.remesh_edge_mm : 0.0}};
+  if (r.seeded) j["seeded"] = seeded_json(*r.seeded, p);
+  j["lumen"] = {{"method", r.seeded ? "seeded" : "threshold"},
+                {"volume_mm3", r.lumen_volume_mm3},
+                {"genus", r.mesh.genus()},
+                {"components", r.mesh.components}};
   j["voxels"] = {{"below_threshold", r.counts.threshold_voxels},
                  {"components", r.counts.components},
                  {"kept_component", r.counts.component_voxels},
@@ -150,6 +185,13 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"above", "below"}, CLI::ignore_case))
       ->capture_default_str();
   app.add_option("--seed", seed_text, "X,Y,Z in mm (LPS): keep the component holding this point (default: the largest)");
+  std::string seeds_text, window_text;
+  auto* seeds_opt = app.add_option("--seeds", seeds_text,
+                                   "'X,Y,Z;X,Y,Z;...' in mm (LPS): two or more points in the lumen, the first at the "
+                                   "source; segments the duct joining them (excludes --iso, --otsu, --seed)");
+  seeds_opt->excludes(iso_opt)->excludes(otsu_opt);
+  app.add_option("--window", window_text, "LO,HI: the seeded core intensity window (default: from the seeds)")
+      ->needs(seeds_opt);
   app.add_option("--mask", mask_path, "Output lumen mask, uint8 0/1 on the scan grid (.nrrd .mha .nii .nii.gz)");
   app.add_option("--smooth", smooth, "Gaussian pre-smoothing sigma, mm (0 = none)")->capture_default_str();
   app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing)");
@@ -188,6 +230,17 @@ int main(int argc, char** argv) {
     if (iso_opt->count() > 0) params.iso = iso;
     params.inside = (inside == "below" || inside == "BELOW") ? InsideSide::Below : InsideSide::Above;
     if (!seed_text.empty()) params.seed_mm = parse_xyz(seed_text, "--seed");
+    if (!seeds_text.empty()) {
+      if (params.seed_mm) throw cli::UsageError("--seeds excludes --seed");
+      params.seeds_mm = parse_points(seeds_text, "--seeds");
+      if (params.seeds_mm.size() < 2) fail(seeds_text, "--seeds", "needs two or more points X,Y,Z;X,Y,Z");
+    }
+    if (!window_text.empty()) {
+      // Two numbers: the triple parser on "LO,HI,0".
+      const auto w = cli::parse_triple<double, std::runtime_error>(
+          "--window", window_text + ",0", [&](const std::string&, auto) { return "expected LO,HI, got '" + window_text + "'"; });
+      params.window = std::array<double, 2>{w[0], w[1]};
+    }
     params.smooth_sigma_mm = smooth;
     if (app.count("--grid-spacing") > 0) params.grid_spacing_mm = grid_spacing;
     if (app.count("--band") > 0) params.band_mm = band;
