@@ -69,7 +69,7 @@ nlohmann::json seeded_json(const SeededSegmentReport& s, const DevoxeliseParams&
   const IntensityModel& m = s.model;
   nlohmann::json per_seed = nlohmann::json::array();
   for (const auto& w : m.seeds)
-    per_seed.push_back({{"median", w.median}, {"sigma", w.sigma}, {"background", w.background},
+    per_seed.push_back({{"median", w.median}, {"sigma", w.sigma}, {"peak", w.peak}, {"background", w.background},
                         {"window", {w.lo, w.hi}}, {"edge", w.edge}});
   return {{"method", "minimal paths from the first seed, region grown within the window, a radius bound and a "
                      "radius-adaptive opening, half-maximum edge"},

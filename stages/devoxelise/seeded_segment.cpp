@@ -35,7 +35,8 @@ std::string point_text(const Eigen::Vector3d& p) {
 struct Roi {
   ImageGeometry g;
   std::array<Index, 3> begin{0, 0, 0};
-  std::vector<float> I;
+  std::vector<float> I;  // smoothed by smooth_sigma_mm: the region's decisions
+  std::vector<float> E;  // smoothed by edge_sigma_voxels: the edge's sub-voxel position
   Index nx = 0, ny = 0, nz = 0;
   Index index(Index i, Index j, Index k) const { return i + nx * (j + ny * k); }
   Eigen::Vector3d offset_mm(Index a, Index b) const {  // b - a, mm (orthonormal direction)
@@ -112,7 +113,9 @@ Roi crop_roi(const std::vector<float>& I, const ImageGeometry& scan, const std::
       const float* src = I.data() + scan.linear_index(r.begin[0], r.begin[1] + j, r.begin[2] + k);
       std::copy(src, src + r.nx, r.I.data() + r.index(0, j, k));
     }
+  r.E = r.I;
   gaussian_smooth(r.I, r.g, o.smooth_sigma_mm, o.threads);
+  gaussian_smooth(r.E, r.g, o.edge_sigma_voxels * r.g.spacing_mm.minCoeff(), o.threads);
   return r;
 }
 
@@ -124,7 +127,8 @@ double median_of(std::vector<float>& v) {
 }
 
 // Values of the ROI voxels whose distance to voxel c lies in [r0, r1] mm.
-std::vector<float> shell_values(const Roi& r, const std::array<Index, 3>& c, double r0, double r1) {
+std::vector<float> shell_values(const Roi& r, const std::vector<float>& I, const std::array<Index, 3>& c, double r0,
+                                double r1) {
   std::vector<float> out;
   Index e[3];
   for (int a = 0; a < 3; ++a) e[a] = static_cast<Index>(std::ceil(r1 / r.g.spacing_mm[a]));
@@ -134,7 +138,7 @@ std::vector<float> shell_values(const Roi& r, const std::array<Index, 3>& c, dou
         const double d = Eigen::Vector3d(double(i - c[0]) * r.g.spacing_mm[0], double(j - c[1]) * r.g.spacing_mm[1],
                                          double(k - c[2]) * r.g.spacing_mm[2])
                              .norm();
-        if (d >= r0 && d <= r1) out.push_back(r.I[static_cast<size_t>(r.index(i, j, k))]);
+        if (d >= r0 && d <= r1) out.push_back(I[static_cast<size_t>(r.index(i, j, k))]);
       }
   return out;
 }
@@ -152,12 +156,28 @@ IntensityModel intensity_model(const Roi& r, const std::vector<std::array<Index,
          "LO,HI must be finite with LO < HI, got " + number((*o.window)[0]) + "," + number((*o.window)[1]));
   for (size_t s = 0; s < local.size(); ++s) {
     SeedWindow w;
-    std::vector<float> v = shell_values(r, local[s], 0.0, ball);
+    std::vector<float> all = shell_values(r, r.I, local[s], 0.0, ball);
+    std::vector<float> sh = shell_values(r, r.I, local[s], 4.0 * ball, 20.0);
+    w.median = median_of(all);
+    w.background = sh.empty() ? w.median : median_of(sh);
+    // The ball may reach past the wall of a thin duct: its statistics are those of its voxels
+    // brighter than half way to the background (the lumen's side of the half-maximum edge).
+    std::vector<float> v;
+    const float half = static_cast<float>(0.5 * (w.median + w.background));
+    for (float x : all)
+      if (x > half) v.push_back(x);
+    if (v.size() * 4 < all.size()) v = all;
     w.median = median_of(v);
+    {
+      // The lumen's level for the half maximum, on the edge image: the 90th percentile, not the
+      // median, which a thin duct's profile pulls down.
+      std::vector<float> e = shell_values(r, r.E, local[s], 0.0, ball);
+      const size_t q = std::min(e.size() - 1, e.size() * 9 / 10);
+      std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(q), e.end());
+      w.peak = e[q];
+    }
     for (auto& x : v) x = std::fabs(x - static_cast<float>(w.median));
     w.sigma = std::max(1.4826 * median_of(v), 1e-6 * std::fabs(w.median));
-    std::vector<float> sh = shell_values(r, local[s], 4.0 * ball, 20.0);
-    w.background = sh.empty() ? w.median : median_of(sh);
     const double contrast = w.median - w.background;
     if (!(contrast > 3.0 * w.sigma))
       fail(o.where, seed_field(s),
@@ -170,10 +190,13 @@ IntensityModel intensity_model(const Roi& r, const std::vector<std::array<Index,
       w.lo = (*o.window)[0];
       w.hi = (*o.window)[1];
     } else {
-      w.lo = w.median - std::max(o.window_sigmas * w.sigma, o.window_contrast_low * contrast);
+      // The core stays on the lumen's side of the half-maximum edge (a thin duct's smoothed
+      // profile widens sigma); the rim reaches the edge.
+      w.lo = std::max(w.median - std::max(o.window_sigmas * w.sigma, o.window_contrast_low * contrast),
+                      w.background + 0.6 * contrast);
       w.hi = w.median + std::max(o.window_sigmas_high * w.sigma, o.window_contrast_high * contrast);
     }
-    w.edge = std::min(w.lo, 0.5 * (w.median + w.background));
+    w.edge = std::min(w.lo, 0.5 * (w.peak + w.background));
     if (w.median < w.lo || w.median > w.hi)
       fail(o.where, seed_field(s),
            point_text(o.seeds_mm[s]) + " is in no lumen of the window [" + number(w.lo) + ", " + number(w.hi) +
@@ -209,8 +232,23 @@ std::vector<std::vector<Index>> minimal_paths(const Roi& r, const std::vector<fl
   const double h = r.g.spacing_mm.minCoeff();
   const double eps = 0.25 * h * h;
   const size_t N = r.I.size();
+  // D is capped at 1.2 x the largest radius found at a seed (its largest D within 2 voxels): a
+  // structure thicker than the duct that touches it (a vertebral body against the aorta) must
+  // not draw the path through itself.
+  float cap = 0.0f;
+  for (Index s : seeds) {
+    const Index si = s % r.nx, sj = (s / r.nx) % r.ny, sk = s / (r.nx * r.ny);
+    for (Index k = std::max<Index>(0, sk - 2); k <= std::min(r.nz - 1, sk + 2); ++k)
+      for (Index j = std::max<Index>(0, sj - 2); j <= std::min(r.ny - 1, sj + 2); ++j)
+        for (Index i = std::max<Index>(0, si - 2); i <= std::min(r.nx - 1, si + 2); ++i)
+          cap = std::max(cap, D[static_cast<size_t>(r.index(i, j, k))]);
+  }
+  cap = std::max(1.2f * cap, static_cast<float>(h));
   std::vector<float> cost(N);
-  for (size_t n = 0; n < N; ++n) cost[n] = static_cast<float>(1.0 / (double(D[n]) * D[n] + eps));
+  for (size_t n = 0; n < N; ++n) {
+    const double d = std::min(D[n], cap);
+    cost[n] = static_cast<float>(1.0 / (d * d + eps));
+  }
   std::vector<double> dist(N, std::numeric_limits<double>::infinity());
   std::vector<std::int8_t> from(N, -1);  // neighbour number the best step came through
   std::vector<std::uint8_t> done(N, 0);
@@ -496,7 +534,8 @@ std::vector<std::uint8_t> grow_lumen(const Roi& r, const IntensityModel& m, cons
     for_neighbours(r, nb, v, [&](Index w, int) {
       const float iw = r.I[static_cast<size_t>(w)];
       const PathPoint& p = path[static_cast<size_t>(label[static_cast<size_t>(w)])];
-      if (region[static_cast<size_t>(w)] || !(iw > p.edge) || iw >= p.lo || iw > iv + tol) return;
+      if (region[static_cast<size_t>(w)] || !(r.E[static_cast<size_t>(w)] > p.edge) || iw >= p.lo || iw > iv + tol)
+        return;
       const Index c = origin[static_cast<size_t>(v)];
       if (r.offset_mm(c, w).norm() > o.edge_band_mm || !within_bound(w)) return;
       region[static_cast<size_t>(w)] = 2;
@@ -513,14 +552,20 @@ std::vector<std::uint8_t> grow_lumen(const Roi& r, const IntensityModel& m, cons
 // as in Merriman-Bence-Osher). It removes specks, threads and handles thinner than about that
 // on the rim, which the voxel rules leave; the path stays inside.
 void smooth_region(const Roi& r, std::vector<std::uint8_t>& region, const std::vector<PathPoint>& path,
-                   const SeededSegmentOptions& o) {
+                   const std::vector<std::int32_t>& label, const SeededSegmentOptions& o) {
   if (!(o.smooth_region_mm > 0.0)) return;
   std::vector<std::uint8_t> inside(region.size());
   for (size_t n = 0; n < region.size(); ++n) inside[n] = region[n] != 0;
   std::vector<float> d = signed_edt(inside, r.g, o.threads);
   for (auto& x : d) x = std::clamp(x, -10.0f, 10.0f);
   gaussian_smooth(d, r.g, o.smooth_region_mm, o.threads);
-  for (size_t n = 0; n < region.size(); ++n) region[n] = d[n] < 0.0f ? std::max<std::uint8_t>(region[n], 1) : 0;
+  // Thresholded at sigma^2 / (2 R), R the local radius: the flow's shrinking of a tube of that
+  // radius, which would otherwise bias a thin duct's edge inwards.
+  const double s2 = o.smooth_region_mm * o.smooth_region_mm;
+  for (size_t n = 0; n < region.size(); ++n) {
+    const float shift = static_cast<float>(s2 / (2.0 * path[static_cast<size_t>(label[n])].radius_mm));
+    region[n] = d[n] < shift ? std::max<std::uint8_t>(region[n], 1) : 0;
+  }
   for (const auto& p : path) region[static_cast<size_t>(p.voxel)] = std::max<std::uint8_t>(region[static_cast<size_t>(p.voxel)], 1);
 }
 
@@ -536,7 +581,7 @@ std::vector<float> lumen_field(const std::vector<float>& raw, const ImageGeometr
     for (Index j = 0; j < r.ny; ++j)
       for (Index i = 0; i < r.nx; ++i) {
         const size_t q = static_cast<size_t>(r.index(i, j, k));
-        const float d = static_cast<float>(path[static_cast<size_t>(label[q])].edge) - r.I[q];
+        const float d = static_cast<float>(path[static_cast<size_t>(label[q])].edge) - r.E[q];
         float& out = phi[static_cast<size_t>(scan.linear_index(r.begin[0] + i, r.begin[1] + j, r.begin[2] + k))];
         out = region[q] ? std::min(d, -floor) : std::max(std::fabs(d), floor);
       }
@@ -575,7 +620,7 @@ std::vector<float> seeded_lumen_field(const std::vector<float>& intensities, con
   mark_ends(r, paths, path, first_point);
   const std::vector<std::uint8_t> opened = radius_opening(r, D_local, window, path, label, options);
   std::vector<std::uint8_t> region = grow_lumen(r, rep.model, opened, path, label, options, rep);
-  smooth_region(r, region, path, options);
+  smooth_region(r, region, path, label, options);
   return lumen_field(intensities, scan, r, region, path, label, rep.model);
 }
 

@@ -20,8 +20,8 @@
 //     window), which cuts bridges thinner than the lumen and the stumps of thin branches;
 //  6. the edge band: from the core, downhill into voxels between the edge level and the window,
 //     at most edge_band_mm deep, within the radius bound (the lumen's blurred rim);
-//  7. a short curvature flow of the region (its signed distance smoothed, thresholded), which
-//     removes the rim's specks, threads and small handles;
+//  7. a short curvature flow of the region (its signed distance smoothed, thresholded at a tube's
+//     own shrinking), which removes the rim's specks, threads and small handles;
 //  8. the field phi (negative inside) for marching cubes: edge - I on the region and the dark
 //     background (a sub-voxel half-maximum edge), positive on bright voxels left out (a cut half
 //     way between voxel centres).
@@ -42,7 +42,8 @@ namespace endoproto {
 struct SeededSegmentOptions {
   std::vector<Eigen::Vector3d> seeds_mm;             // LPS mm, >= 2; the first is the source
   std::optional<std::array<double, 2>> window;       // core window LO, HI; none: from the seeds
-  double smooth_sigma_mm = 1.0;                      // Gaussian on the region of interest
+  double smooth_sigma_mm = 1.0;                      // Gaussian for the region's decisions
+  double edge_sigma_voxels = 0.5;                    // lighter one for the edge (x smallest spacing)
   double seed_radius_mm = 3.0;                       // neighbourhood of each seed for statistics
   double window_sigmas = 3.0, window_sigmas_high = 5.0;         // core window (SeedWindow)
   double window_contrast_low = 0.25, window_contrast_high = 0.5;
@@ -59,11 +60,13 @@ struct SeededSegmentOptions {
 // the shell 4 x that .. 20 mm around it (the background), its window and its edge level.
 struct SeedWindow {
   double median = 0.0, sigma = 0.0;  // sigma = 1.4826 x median absolute deviation
+  double peak = 0.0;                 // 90th percentile
   double background = 0.0;
-  double lo = 0.0, hi = 0.0;  // median - max(window_sigmas sigma, window_contrast_low contrast) ..
+  double lo = 0.0, hi = 0.0;  // max(median - max(window_sigmas sigma, window_contrast_low contrast),
+                              //     background + 0.6 contrast) ..
                               // median + max(window_sigmas_high sigma, window_contrast_high contrast),
                               // contrast = median - background; or --window
-  double edge = 0.0;          // half maximum, (median + background) / 2, at most lo
+  double edge = 0.0;          // half maximum, (peak + background) / 2, at most lo
 };
 
 // The model: each path point takes the window and edge of its two nearest seeds, weighted by
