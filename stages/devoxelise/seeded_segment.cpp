@@ -158,8 +158,11 @@ IntensityModel intensity_model(const Roi& r, const std::vector<std::array<Index,
     SeedWindow w;
     std::vector<float> all = shell_values(r, r.I, local[s], 0.0, ball);
     std::vector<float> sh = shell_values(r, r.I, local[s], 4.0 * ball, 20.0);
-    w.median = median_of(all);
+    const double median_all = median_of(all);
+    w.median = median_all;
     w.background = sh.empty() ? w.median : median_of(sh);
+    for (auto& x : sh) x = std::fabs(x - static_cast<float>(w.background));
+    const double sigma_around = 1.4826 * median_of(sh);
     // The ball may reach past the wall of a thin duct: its statistics are those of its voxels
     // brighter than half way to the background (the lumen's side of the half-maximum edge).
     std::vector<float> v;
@@ -178,12 +181,16 @@ IntensityModel intensity_model(const Roi& r, const std::vector<std::array<Index,
     }
     for (auto& x : v) x = std::fabs(x - static_cast<float>(w.median));
     w.sigma = std::max(1.4826 * median_of(v), 1e-6 * std::fabs(w.median));
-    const double contrast = w.median - w.background;
-    if (!(contrast > 3.0 * w.sigma))
+    const double contrast = w.median - w.background;  // of the trimmed voxels
+    // A lumen: the median of all the neighbourhood above the surroundings' by 4 of the smaller
+    // spread, the lumen's own (a thin duct's profile widens it) or the surroundings' (structure
+    // widens that); a seed in the background has them equal.
+    const double spread = std::min(w.sigma, std::max(sigma_around, 1e-6 * std::fabs(w.median)));
+    if (!(median_all - w.background > 4.0 * spread))
       fail(o.where, seed_field(s),
            point_text(o.seeds_mm[s]) + " is in no bright lumen: the median intensity within " + number(ball) +
-               " mm (" + number(w.median) + ", sigma " + number(w.sigma) + ") is not above its surroundings' (" +
-               number(w.background) + ") by 3 sigma");
+               " mm (" + number(median_all) + ") is not above its surroundings' (" + number(w.background) +
+               ") by 4 x " + number(spread));
     // The window: a few sigmas of the seed's own voxels, and at least a fraction of the contrast
     // (a smoothed neighbourhood's spread understates the lumen's: flow, beam hardening).
     if (o.window) {

@@ -160,3 +160,46 @@ TEST_F(DevoxeliseCli, BadInputFailsWithOneLineAndNoOutput) {
                            (dir_ / "o.nrrd").string() + " --mask " + (dir_ / "no" / "such" / "m.nrrd").string(),
                        "m.nrrd", "", inputs);
 }
+
+// --seeds: a bright tube (radius 2 mm along z, 0.5 mm voxels, noise), segmented between two points
+// on its axis; the report records the method, the seeds, the intensity model and the lumen. Bad
+// seeds (outside the scan, in the background, too few) fail as every bad input does; --seeds with
+// --iso is a usage error (exit 2).
+TEST_F(DevoxeliseCli, SeedsSegmentTheDuctAndBadSeedsFailCleanly) {
+  const ImageGeometry g = make_geometry(24, 24, 40, Vector3d(0.5, 0.5, 0.5));
+  Intensity in;
+  in.noise_sigma = 30.0;
+  const Vector3d c(5.8, 5.7, 0.0);
+  const Volume v = make_phantom(g, [c](const Vector3d& p) { return tube_sdf(p, c, Vector3d(0, 0, 1), 2.0); }, in);
+  write_volume(dir_ / "tube.mha", v);
+  const std::set<std::string> inputs{"tube.mha"};
+  const std::string tube = (dir_ / "tube.mha").string();
+  const std::string outs = " --mesh " + (dir_ / "o.vtp").string() + " --grid " + (dir_ / "o.nrrd").string() +
+                           " --report " + (dir_ / "o.json").string() + " --threads 2";
+
+  const RunResult ok = run(tube + " --seeds '5.8,5.7,4;5.8,5.7,15'" + outs);
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  {
+    std::ifstream f(dir_ / "o.json");
+    const nlohmann::json j = nlohmann::json::parse(f);
+    EXPECT_EQ(j["lumen"]["method"], "seeded");
+    EXPECT_EQ(j["lumen"]["genus"], 0);
+    EXPECT_EQ(j["lumen"]["components"], 1);
+    EXPECT_EQ(j["seeded"]["seeds_mm"].size(), 2u);
+    // The lumen's level (90th percentile, lightly smoothed) and the background: the phantom's.
+    EXPECT_NEAR(j["seeded"]["intensity_model"]["seeds"][0]["peak"].get<double>(), 1000.0, 60.0);
+    EXPECT_NEAR(j["seeded"]["intensity_model"]["seeds"][0]["background"].get<double>(), 100.0, 10.0);
+    // Between the seeds and a 2 mm half ball beyond each: pi 2^2 (11 + 4 / 3 x 2) mm^3 = 172 mm^3,
+    // within 15 % (voxels of 0.5 mm on a 2 mm radius).
+    EXPECT_NEAR(j["lumen"]["volume_mm3"].get<double>(), 172.0, 0.15 * 172.0);
+  }
+  for (const char* f : {"o.vtp", "o.nrrd", "o.json"}) fs::remove(dir_ / f);
+
+  expect_clean_failure(tube + " --seeds '5.8,5.7,4;5.8,5.7,150'" + outs, "tube.mha", "seeds[1]", inputs);
+  expect_clean_failure(tube + " --seeds '5.8,5.7,4;1,1,15'" + outs, "tube.mha", "seeds[1]", inputs);
+  expect_clean_failure(tube + " --seeds '5.8,5.7,4'" + outs, "", "--seeds", inputs);
+  expect_clean_failure(tube + " --seeds '5.8,5.7,4;5.8,5.7,15' --window 900,100" + outs, "tube.mha", "window", inputs);
+  const RunResult usage = run(tube + " --seeds '5.8,5.7,4;5.8,5.7,15' --iso 500" + outs);
+  EXPECT_EQ(usage.exit_code, 2) << usage.err;
+  EXPECT_TRUE(leftovers(inputs).empty());
+}
