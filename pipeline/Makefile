@@ -22,6 +22,18 @@ $(error no case file $(CASE_FILE): choose CASE among $(basename $(notdir $(wildc
 endif
 include $(CASE_FILE)
 
+# Seeds (samples/cases/README.md): a CSV of x,y,z (LPS mm) whose points go to the seeded
+# segmentation as --seeds 'X,Y,Z;...', the first and last the centreline's source and target.
+SEEDS ?=
+ifneq ($(SEEDS),)
+ifeq ($(wildcard $(SEEDS)),)
+$(error case $(CASE): seeds file $(SEEDS) is missing)
+endif
+SEED_POINTS := $(shell awk -F, '$$1 ~ /^ *[-+.0-9]/ {gsub(/[ \t\r]/, ""); printf "%s%s,%s,%s", s, $$1, $$2, $$3; s = ";"}' $(SEEDS))
+CENTRELINE_ARGS ?= --source=$(firstword $(subst ;, ,$(SEED_POINTS))) --targets='$(lastword $(subst ;, ,$(SEED_POINTS)))'
+SEEDS_ARG := --seeds='$(SEED_POINTS)'
+endif
+
 # Defaults of the case variables (samples/cases/README.md).
 DEVOXELISE_ARGS ?=
 CENTRELINE_ARGS ?=
@@ -120,9 +132,9 @@ $(OUT)/volume.nrrd $(OUT)/volume.nii.gz: $(OUT)/volume.%: $(VOLUME) $(CONVERT)
 # ---- Devoxelise: mask, mesh, distance grid ---------------------------------------------------
 ALL += $(MASK) $(MESH) $(GRID) $(OUT)/devoxelise-report.json
 $(MASK) $(MESH) $(GRID): $(OUT)/devoxelise-report.json ;
-$(OUT)/devoxelise-report.json: $(VOLUME) $(DEVOXELISE) \
-    $(call stamp,devoxelise,$(DEVOXELISE_ARGS))
-	$(TIMED) $(T)/devoxelise.s $(DEVOXELISE) $(VOLUME) $(DEVOXELISE_ARGS) --quiet --mask $(MASK) \
+$(OUT)/devoxelise-report.json: $(VOLUME) $(DEVOXELISE) $(SEEDS) \
+    $(call stamp,devoxelise,$(SEEDS_ARG) $(DEVOXELISE_ARGS))
+	$(TIMED) $(T)/devoxelise.s $(DEVOXELISE) $(VOLUME) $(SEEDS_ARG) $(DEVOXELISE_ARGS) --quiet --mask $(MASK) \
 	  --mesh $(MESH) --grid $(GRID) --report $(OUT)/devoxelise-report.json
 	$(FOLLOW) $(MASK) $(MESH) $(GRID)
 

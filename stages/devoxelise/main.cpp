@@ -72,7 +72,7 @@ nlohmann::json seeded_json(const SeededSegmentReport& s, const DevoxeliseParams&
     per_seed.push_back({{"median", w.median}, {"sigma", w.sigma}, {"peak", w.peak}, {"background", w.background},
                         {"window", {w.lo, w.hi}}, {"edge", w.edge}});
   return {{"method", "minimal paths from the first seed, region grown within the window, a radius bound and a "
-                     "radius-adaptive opening, half-maximum edge"},
+                     "radius-adaptive opening, half-maximum edge, curvature flow"},
           {"seeds_mm", seeds},
           {"intensity_model",
            {{"median", m.median}, {"sigma", m.sigma}, {"background", m.background}, {"window", {m.lo, m.hi}},
@@ -190,10 +190,10 @@ int main(int argc, char** argv) {
                                    "'X,Y,Z;X,Y,Z;...' in mm (LPS): two or more points in the lumen, the first at the "
                                    "source; segments the duct joining them (excludes --iso, --otsu, --seed)");
   seeds_opt->excludes(iso_opt)->excludes(otsu_opt);
-  app.add_option("--window", window_text, "LO,HI: the seeded core intensity window (default: from the seeds)")
+  app.add_option("--window", window_text, "LO,HI in the scan's intensity units: the seeded core window (default: from the seeds' neighbourhoods)")
       ->needs(seeds_opt);
   app.add_option("--mask", mask_path, "Output lumen mask, uint8 0/1 on the scan grid (.nrrd .mha .nii .nii.gz)");
-  app.add_option("--smooth", smooth, "Gaussian pre-smoothing sigma, mm (0 = none)")->capture_default_str();
+  app.add_option("--smooth", smooth, "Gaussian pre-smoothing sigma, mm (0 = none; with --seeds, 0 = 1 mm)")->capture_default_str();
   app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing)");
   app.add_option("--band", band, "Half-width of the exact narrow band, mm (default: 3 grid voxels, at least half a voxel's diagonal)");
   app.add_option("--report", report_path, "Output JSON report: inputs, parameters, counts, mesh stats, timings");
@@ -233,7 +233,7 @@ int main(int argc, char** argv) {
     if (!seeds_text.empty()) {
       if (params.seed_mm) throw cli::UsageError("--seeds excludes --seed");
       params.seeds_mm = parse_points(seeds_text, "--seeds");
-      if (params.seeds_mm.size() < 2) fail(seeds_text, "--seeds", "needs two or more points X,Y,Z;X,Y,Z");
+      if (params.seeds_mm.size() < 2) fail(input, "--seeds", "needs two or more points X,Y,Z;X,Y,Z, got '" + seeds_text + "'");
     }
     if (!window_text.empty()) {
       // Two numbers: the triple parser on "LO,HI,0".

@@ -197,7 +197,7 @@ TEST_F(DevoxeliseCli, SeedsSegmentTheDuctAndBadSeedsFailCleanly) {
 
   expect_clean_failure(tube + " --seeds '5.8,5.7,4;5.8,5.7,150'" + outs, "tube.mha", "seeds[1]", inputs);
   expect_clean_failure(tube + " --seeds '5.8,5.7,4;1,1,15'" + outs, "tube.mha", "seeds[1]", inputs);
-  expect_clean_failure(tube + " --seeds '5.8,5.7,4'" + outs, "", "--seeds", inputs);
+  expect_clean_failure(tube + " --seeds '5.8,5.7,4'" + outs, "tube.mha", "--seeds", inputs);
   expect_clean_failure(tube + " --seeds '5.8,5.7,4;5.8,5.7,15' --window 900,100" + outs, "tube.mha", "window", inputs);
   const RunResult usage = run(tube + " --seeds '5.8,5.7,4;5.8,5.7,15' --iso 500" + outs);
   EXPECT_EQ(usage.exit_code, 2) << usage.err;
