@@ -28,7 +28,15 @@ std::string number(double v) {
 std::string seed_field(size_t n) { return "seeds[" + std::to_string(n) + "]"; }
 
 std::string point_text(const Eigen::Vector3d& p) {
-  return "(" + number(p.x()) + ", " + number(p.y()) + ", " + number(p.z()) + ") mm";
+  // Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "(" + std::string.
+  std::string out = "(";
+  out += number(p.x());
+  out += ", ";
+  out += number(p.y());
+  out += ", ";
+  out += number(p.z());
+  out += ") mm";
+  return out;
 }
 
 // The region of interest: a box of scan voxels, its own geometry and its smoothed intensities.
@@ -256,13 +264,13 @@ std::vector<std::vector<Index>> minimal_paths(const Roi& r, const std::vector<fl
     const double d = std::min(D[n], cap);
     cost[n] = static_cast<float>(1.0 / (d * d + eps));
   }
-  std::vector<double> dist(N, std::numeric_limits<double>::infinity());
+  std::vector<float> dist(N, std::numeric_limits<float>::infinity());
   std::vector<std::int8_t> from(N, -1);  // neighbour number the best step came through
   std::vector<std::uint8_t> done(N, 0);
-  using Item = std::pair<double, Index>;
+  using Item = std::pair<float, Index>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> heap;
-  dist[static_cast<size_t>(seeds[0])] = 0.0;
-  heap.push({0.0, seeds[0]});
+  dist[static_cast<size_t>(seeds[0])] = 0.0f;
+  heap.push({0.0f, seeds[0]});
   size_t left = 0;
   std::vector<std::uint8_t> target(N, 0);
   for (size_t s = 1; s < seeds.size(); ++s)
@@ -276,7 +284,7 @@ std::vector<std::vector<Index>> minimal_paths(const Roi& r, const std::vector<fl
     const float cv = cost[static_cast<size_t>(v)];
     for_neighbours(r, nb, v, [&](Index w, int n) {
       if (done[static_cast<size_t>(w)]) return;
-      const double dw = dv + nb.length[n] * 0.5 * (cv + cost[static_cast<size_t>(w)]);
+      const float dw = dv + static_cast<float>(nb.length[n]) * 0.5f * (cv + cost[static_cast<size_t>(w)]);
       if (dw < dist[static_cast<size_t>(w)]) {
         dist[static_cast<size_t>(w)] = dw;
         from[static_cast<size_t>(w)] = static_cast<std::int8_t>(n);

@@ -14,6 +14,7 @@
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
 #include "stages/devoxelise/signed_distance.hpp"
+#include "reference_overlap.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -98,7 +99,6 @@ TEST(DevoxeliseAorta, RawScanByIntensityGivesOneWatertightLumenMatchingTheRefere
   const Volume levelset = read_volume(aorta_dir() / "aorta-final-levelset.mha");
   Volume scan = read_volume(aorta_dir() / "aorta.mha");
   ASSERT_TRUE(scan.geometry.same_grid(levelset.geometry));
-  const ImageGeometry g = scan.geometry;
 
   // Threshold 1050: half-way between the background (about 250, data README 50..600) and the
   // lumen's median (about 1850) - the half-maximum edge of a bright vessel - with 1 mm
@@ -114,21 +114,8 @@ TEST(DevoxeliseAorta, RawScanByIntensityGivesOneWatertightLumenMatchingTheRefere
   EXPECT_TRUE(r.report.mesh.closed_manifold());
   EXPECT_EQ(r.report.mesh.components, 1);
 
-  // Where the reference speaks: voxels within 5 mm of its lumen (our own exact EDT, checked
-  // against brute force in test_devoxelise_distance).
-  std::vector<std::uint8_t> ref(static_cast<size_t>(g.voxel_count()));
-  const auto& ls = levelset.as<float>();
-  for (size_t n = 0; n < ref.size(); ++n) ref[n] = ls[n] < 0.0f;
-  const std::vector<float> d = signed_edt(ref, g, 2);
-  const auto& ours = r.mask.as<std::uint8_t>();
-  std::int64_t both = 0, n_ours = 0, n_ref = 0;
-  for (size_t n = 0; n < ref.size(); ++n) {
-    if (d[n] > 5.0f) continue;
-    both += ours[n] && ref[n];
-    n_ours += ours[n];
-    n_ref += ref[n];
-  }
-  const double dice = 2.0 * both / double(n_ours + n_ref), recall = both / double(n_ref);
+  // Where the reference speaks: voxels within 5 mm of its lumen.
+  const auto [dice, recall] = devox_test::overlap_near_reference(r.mask, levelset, 5.0);
   std::printf("aorta raw scan at 1050, smoothing 1 mm: Dice %.4f, recall %.4f, %lld faces, lumen %.0f mm^3\n", dice,
               recall, static_cast<long long>(r.report.mesh.faces), r.report.lumen_volume_mm3);
   EXPECT_GE(dice, 0.88);

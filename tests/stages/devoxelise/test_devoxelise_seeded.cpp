@@ -13,6 +13,7 @@
 #include <filesystem>
 
 #include "devoxelise_test_support.hpp"
+#include "reference_overlap.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
@@ -172,7 +173,7 @@ TEST(DevoxeliseSeeded, AortaMatchesVmtkLevelSet) {
   if (!have(dir / "aorta.mha")) GTEST_SKIP() << "no " << dir;
   const Volume levelset = read_volume(dir / "aorta-final-levelset.mha");
   Volume scan = read_volume(dir / "aorta.mha");
-  const ImageGeometry g = scan.geometry;
+  ASSERT_TRUE(scan.geometry.same_grid(levelset.geometry));
   DevoxeliseParams p;
   p.seeds_mm = {Vector3d(-222.1, -175.9, 21.7), Vector3d(-234.4, -101.3, 29.0), Vector3d(-210.2, -103.0, 31.7)};
   p.threads = 2;
@@ -180,19 +181,7 @@ TEST(DevoxeliseSeeded, AortaMatchesVmtkLevelSet) {
   const DevoxeliseResult r = devoxelise(std::move(scan), p);
   EXPECT_EQ(r.report.mesh.components, 1);
 
-  std::vector<std::uint8_t> ref(static_cast<size_t>(g.voxel_count()));
-  const auto& ls = levelset.as<float>();
-  for (size_t n = 0; n < ref.size(); ++n) ref[n] = ls[n] < 0.0f;
-  const std::vector<float> d = signed_edt(ref, g, 2);
-  const auto& ours = r.mask.as<std::uint8_t>();
-  std::int64_t both = 0, n_ours = 0, n_ref = 0;
-  for (size_t n = 0; n < ref.size(); ++n) {
-    if (d[n] > 5.0f) continue;
-    both += ours[n] && ref[n];
-    n_ours += ours[n];
-    n_ref += ref[n];
-  }
-  const double dice = 2.0 * double(both) / double(n_ours + n_ref);
+  const double dice = overlap_near_reference(r.mask, levelset, 5.0).dice;
   MeshReadOptions ras;
   ras.file_frame = Frame::RAS;
   const SurfaceMesh reference = read_mesh(dir / "aorta-surface.vtp", ras);
