@@ -337,6 +337,8 @@ void mark_ends(const Roi& r, const std::vector<std::vector<Index>>& paths, std::
     for (const auto& w : leave) source_end &= w.dot(u) >= 0.0;
     leave.push_back(u);
     in_sum += u;
+    // A seed whose voxel an earlier path holds lies on the duct, not at an end.
+    if (first_point[p] >= points.size() || points[first_point[p]].voxel != paths[p][0]) continue;
     PathPoint& seed = points[first_point[p]];
     bool end = true;
     for (size_t o = 0; o < paths.size() && end; ++o)

@@ -243,3 +243,22 @@ TEST(DevoxeliseSeeded, CtAortaIsOneDiscPerSlice) {
   EXPECT_EQ(r.report.mesh.genus(), 0);
   EXPECT_EQ(r.report.mesh.components, 1);
 }
+
+// A seed on the duct between two others (here on the path from the first to the second, which
+// holds its voxel) changes nothing: the same lumen as with the two alone, and it is no end.
+TEST(DevoxeliseSeeded, ASeedOnThePathBetweenOthersChangesNothing) {
+  const ImageGeometry g = make_geometry(32, 32, 64, Vector3d(0.5, 0.5, 0.5), Vector3d(-8, -8, -16));
+  Intensity in;
+  in.noise_sigma = 20.0;
+  const Volume v = make_phantom(
+      g, [](const Vector3d& p) { return tube_sdf(p, Vector3d::Zero(), Vector3d::UnitZ(), 2.5); }, in);
+  DevoxeliseParams two;
+  two.seeds_mm = {Vector3d(0, 0, -10), Vector3d(0, 0, 10)};
+  two.threads = 2;
+  DevoxeliseParams three = two;
+  three.seeds_mm.push_back(Vector3d(0, 0, 0));
+  const DevoxeliseResult a = devoxelise(v, two), b = devoxelise(v, three);
+  EXPECT_EQ(b.report.mesh.genus(), 0);
+  EXPECT_EQ(b.report.mesh.components, 1);
+  EXPECT_EQ(a.mask.as<std::uint8_t>(), b.mask.as<std::uint8_t>());
+}
