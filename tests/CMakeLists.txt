@@ -67,6 +67,11 @@ if(TARGET test_large_pages)
   target_link_libraries(test_large_pages PRIVATE endoproto_large_pages)
 endif()
 
+# The optimiser's follower runs on centrelines our own centreline stage makes.
+if(TARGET test_follower_entry AND TARGET endoproto_centreline)
+  target_link_libraries(test_follower_entry PRIVATE endoproto_centreline)
+endif()
+
 # The no-allocation checks count heap allocations through one replaced global operator new.
 foreach(t test_simulator test_self_collision)
   if(TARGET ${t})

@@ -51,8 +51,10 @@ MechanicalTask::MechanicalTask(Trajectory trajectory, const DistanceGrid* grid, 
   path_ = one_branch(trajectory_);
   const CentrelineBranch& b = path_.branches.front();
   entry_.source_mm = b.points.front().position_mm;
-  entry_.tangent = branch_start_axis(b);
-  entry_.start_span_mm = branch_start_span_mm(b);
+  // The centreline's own entry axis (fitted with its radii) when the trajectory carries it.
+  const bool axis = trajectory_.entry_axis.norm() > 0.5;
+  entry_.tangent = axis ? Eigen::Vector3d(trajectory_.entry_axis.normalized()) : branch_start_axis(b);
+  entry_.start_span_mm = axis ? trajectory_.entry_span_mm : branch_start_span_mm(b);
   entry_.longest_path_mm = b.points.back().arc_mm;
   // The simulator's own check (duct_entry) also refuses a chain longer than the duct's longest
   // path; here the run stops at the target, so only the path to the target must be in the lumen.

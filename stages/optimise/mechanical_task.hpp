@@ -7,7 +7,8 @@
 // runs) is given a centreline of one branch made of the trajectory's points, so that the follow
 // controller's path (the farthest end of that centreline) is the path to the target even when
 // the target is not the duct's farthest end. The chain starts with its head at the source,
-// aligned with the trajectory's first tangent, and is pushed in at the design's insertion speed
+// aligned with the duct's axis there (Trajectory::entry_axis; for a bare polyline the axis of its
+// first 2 mm, formats' branch_start_axis), and is pushed in at the design's insertion speed
 // until the insertion reaches the target's arc length (the head has then advanced that far if it
 // followed), or until target arc / speed + settle_s of simulated time have passed (a stalled
 // drive).

@@ -146,7 +146,11 @@ Trajectory make_trajectory(const Centreline& c, const TrajectoryTarget& target, 
   if (!target_point) target_index = static_cast<int>(points.size()) - 1;
   if (points.size() < 2) fail(where, "branches", "the path from the source to the target has a single point");
   if (target_index == 0) fail(where, "target", "the target is the source itself: nothing to reach");
-  return make_trajectory(std::move(points), target_index, where);
+  Trajectory t = make_trajectory(std::move(points), target_index, where);
+  const CentrelineBranch& first = c.branches[static_cast<std::size_t>(path.front().branch)];
+  t.entry_axis = branch_start_axis(first);
+  t.entry_span_mm = branch_start_span_mm(first);
+  return t;
 }
 
 }  // namespace endoproto

@@ -22,6 +22,12 @@ struct Trajectory {
   std::vector<double> arc_mm;              // arc length from the source along the polyline
   int target_index = 0;                    // in [1, size-1]: the point the head must reach
   std::string where;                       // names the source in messages
+  // The duct's axis at the source, unit (formats' branch_start_axis of the source branch), and
+  // the arc it is fitted over (branch_start_span_mm): the direction a chain enters along. A
+  // source off the axis starts the centreline with a hook, whose first tangent is not the duct's.
+  // Zero for a trajectory made from a bare polyline: its first segment is taken instead.
+  Eigen::Vector3d entry_axis = Eigen::Vector3d::Zero();
+  double entry_span_mm = 0.0;
 
   int size() const { return static_cast<int>(points_mm.size()); }
   double target_arc_mm() const { return arc_mm[static_cast<std::size_t>(target_index)]; }

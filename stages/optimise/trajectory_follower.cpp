@@ -87,7 +87,10 @@ TrajectoryFollower::TrajectoryFollower(Trajectory trajectory, double max_chain_l
   if (!(std::isfinite(max_length_) && max_length_ > 0.0))
     throw std::invalid_argument("max_chain_length_mm: must be finite and > 0");
   const auto& p = trajectory_.points_mm;
-  t0_ = segment_direction(p, false);
+  // The duct's axis when the centreline gives it, as the simulator's entry takes it: a hooked
+  // start's first segment may point across the duct.
+  t0_ = trajectory_.entry_axis.norm() > 0.5 ? Eigen::Vector3d(trajectory_.entry_axis.normalized())
+                                            : segment_direction(p, false);
   const Eigen::Vector3d t_end = segment_direction(p, true);
   // The extensions are longer than any chain, so that every placement finds its sphere exit.
   const double extension = max_length_ + 1.0;

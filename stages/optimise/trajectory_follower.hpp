@@ -6,8 +6,9 @@
 // between link i-1 and link i turns about x of link i-1's frame for odd i and y for even i
 // (joint 1 about x of the base frame), within +-limit. Link frames have z along the link.
 //
-// The base: an insertion carriage fixed at the source, aligned with the trajectory's first
-// segment t0; the chain slides through it, so at insertion depth d the proximal end of link 1 is
+// The base: an insertion carriage fixed at the source, aligned with t0, the duct's axis there
+// (Trajectory::entry_axis, as the simulator's entry; the first segment for a bare polyline):
+// the chain slides through it, so at insertion depth d the proximal end of link 1 is
 // at source + (d - L) t0 (L the chain's length) and the links not yet through the source lie
 // straight on that entry line. The base frame's x is the LPS axis most orthogonal to t0, made
 // orthogonal to it (the chain's roll at insertion is fixed, not optimised).
