@@ -17,6 +17,7 @@
 #include "stages/centreline/lumen_voxels.hpp"
 #include "stages/centreline/minimal_paths.hpp"
 #include "stages/centreline/polyline_ops.hpp"
+#include "stages/common/available_cpus.hpp"
 
 namespace endoproto {
 
@@ -496,7 +497,7 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
   const double h = g.spacing_mm.minCoeff();
   const int threads = options.threads > 0
                           ? options.threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+                          : available_cpus();
 
   // 1. Lumen.
   const LumenVoxels lumen = build_lumen_voxels(grid, where);

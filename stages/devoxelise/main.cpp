@@ -179,8 +179,10 @@ int main(int argc, char** argv) {
       for (const auto& p : {mesh_path, grid_path, mask_path, report_path}) {
         if (p.empty()) continue;
         const fs::path norm = fs::absolute(p).lexically_normal();
-        if (!seen.insert(norm).second) fail(p, "outputs", "the same file is named by two outputs");
-        if (norm == fs::absolute(input).lexically_normal()) fail(p, "outputs", "an output would overwrite the input");
+        // Illegal combinations of flags: usage errors.
+        if (!seen.insert(norm).second) throw cli::UsageError(p + ": the same file is named by two outputs");
+        if (norm == fs::absolute(input).lexically_normal())
+          throw cli::UsageError(p + ": an output would overwrite the input");
       }
     }
 

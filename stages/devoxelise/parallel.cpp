@@ -1,4 +1,5 @@
 #include "stages/devoxelise/parallel.hpp"
+#include "stages/common/available_cpus.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -12,8 +13,7 @@ namespace endoproto {
 
 int resolve_threads(int requested) {
   if (requested > 0) return requested;
-  const unsigned hw = std::thread::hardware_concurrency();
-  return hw == 0 ? 1 : static_cast<int>(hw);
+  return available_cpus();
 }
 
 void parallel_for(std::int64_t count, std::int64_t grain, int threads,

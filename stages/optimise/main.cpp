@@ -33,9 +33,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// "X,Y,Z" in mm; throws std::invalid_argument naming the option.
+// "X,Y,Z" in mm; throws a usage error naming the option.
 Eigen::Vector3d parse_point(const std::string& text, const std::string& option) {
-  const auto p = endoproto::cli::parse_triple<double, std::invalid_argument>(
+  const auto p = endoproto::cli::parse_triple<double, endoproto::cli::UsageError>(
       option, text, endoproto::cli::expected_triple("X,Y,Z in mm"));
   return {p[0], p[1], p[2]};
 }
@@ -50,12 +50,14 @@ void check_output(const std::string& path, const std::string& option) {
 }
 
 // Library settings errors name the setting ("elite_count: ..."); on the command line the user
-// knows it by its option.
-std::invalid_argument as_option_error(const std::invalid_argument& e) {
+// knows it by its option, and an illegal value is a usage error (exit 2). Other errors (the
+// trajectory's, say) are thrown on as they are.
+[[noreturn]] void throw_as_option_error(const std::invalid_argument& e) {
   static const std::pair<const char*, const char*> kOptions[] = {
       {"population", "--population"},       {"generations", "--generations"},
       {"tournament_size", "--tournament"},  {"crossover_rate", "--crossover-rate"},
       {"mutation.bit_flip", "--bit-flip"},  {"mutation.integer_change", "--count-mutation"},
+      {"mutation.real_change", "--real-mutation"},
       {"elite_count", "--elite"},           {"stagnation_generations", "--stagnation"},
       {"stagnation_epsilon", "--stagnation-eps"}, {"max_links", "--max-links"},
       {"k", "--k"},                         {"n_max", "--n-max"},
@@ -65,8 +67,8 @@ std::invalid_argument as_option_error(const std::invalid_argument& e) {
   const std::string what = e.what();
   const std::string field = what.substr(0, what.find(':'));
   for (const auto& [name, option] : kOptions)
-    if (field == name) return std::invalid_argument(option + what.substr(field.size()));
-  return e;
+    if (field == name) throw endoproto::cli::UsageError(option + what.substr(field.size()));
+  throw e;
 }
 
 }  // namespace
@@ -158,31 +160,34 @@ int main(int argc, char** argv) {
 
   return endoproto::cli::run(app, argc, argv, [&]() -> int {
     if (level < 1 || level > 3)
-      throw std::invalid_argument("--level: expected 1, 2 or 3 (got " + std::to_string(level) + ")");
+      throw endoproto::cli::UsageError("--level: expected 1, 2 or 3 (got " + std::to_string(level) + ")");
     if (level > 1 && pop_opt->count() == 0) ga.population = level == 2 ? 16 : 12;
     if (level > 1 && gen_opt->count() == 0) ga.generations = level == 2 ? 10 : 8;
-    if (level == 1 && !grid_path.empty()) throw std::invalid_argument("--grid: level 1 is geometric and takes no grid");
+    if (level == 1 && !grid_path.empty()) throw endoproto::cli::UsageError("--grid: level 1 is geometric and takes no grid");
     if (level == 2 && !grid_path.empty())
-      throw std::invalid_argument("--grid: level 2 simulates without contact and takes no grid");
+      throw endoproto::cli::UsageError("--grid: level 2 simulates without contact and takes no grid");
     if (level == 3 && grid_path.empty())
-      throw std::invalid_argument("--grid: level 3 simulates contact: give the duct's distance grid");
+      throw endoproto::cli::UsageError("--grid: level 3 simulates contact: give the duct's distance grid");
     if (level == 1 && (insertion_speed || step_duration || settle || dt))
-      throw std::invalid_argument("--insertion-speed, --step-duration, --settle, --dt: level 1 is kinematic");
-    if (level == 3 && step_duration) throw std::invalid_argument("--step-duration: level 3 runs no step experiment");
+      throw endoproto::cli::UsageError("--insertion-speed, --step-duration, --settle, --dt: level 1 is kinematic");
+    if (level == 3 && step_duration) throw endoproto::cli::UsageError("--step-duration: level 3 runs no step experiment");
+    if (level > 1 && init_path.empty())
+      throw endoproto::cli::UsageError(level == 2 ? "--init: level 2 starts from level 1's last generation: give level 1's --population-out (or a design)"
+                                                  : "--init: level 3 starts from level 2's last generation: give level 2's --population-out (or a design)");
     if (ga.population < 2)
-      throw std::invalid_argument("--population: must be at least 2 (got " + std::to_string(ga.population) + ")");
+      throw endoproto::cli::UsageError("--population: must be at least 2 (got " + std::to_string(ga.population) + ")");
     if (ga.generations < 1)
-      throw std::invalid_argument("--generations: must be at least 1 (got " + std::to_string(ga.generations) + ")");
-    if (seed < 0) throw std::invalid_argument("--seed: must be >= 0");
+      throw endoproto::cli::UsageError("--generations: must be at least 1 (got " + std::to_string(ga.generations) + ")");
+    if (seed < 0) throw endoproto::cli::UsageError("--seed: must be >= 0");
     ga.seed = static_cast<std::uint64_t>(seed);
     try {
       endoproto::validate_ga_settings(ga);
     } catch (const std::invalid_argument& e) {
-      throw as_option_error(e);
+      throw_as_option_error(e);
     }
     if (insertion_speed && !(std::isfinite(*insertion_speed) && *insertion_speed > 0.0))
-      throw std::invalid_argument("--insertion-speed: must be finite and > 0 mm/s");
-    if (dt && !(std::isfinite(*dt) && *dt > 0.0)) throw std::invalid_argument("--dt: must be finite and > 0 s");
+      throw endoproto::cli::UsageError("--insertion-speed: must be finite and > 0 mm/s");
+    if (dt && !(std::isfinite(*dt) && *dt > 0.0)) throw endoproto::cli::UsageError("--dt: must be finite and > 0 s");
     check_output(out_path, "--out");
     check_output(history_path, "--history");
     check_output(population_path, "--population-out");
@@ -215,7 +220,7 @@ int main(int argc, char** argv) {
       try {
         built.emplace(std::move(trajectory), l1);
       } catch (const std::invalid_argument& e) {
-        throw as_option_error(e);
+        throw_as_option_error(e);
       }
       endoproto::Level1Objective& objective = *built;
       const std::vector<endoproto::Genome> initial = endoproto::initial_genomes(init, objective, ga.population);
@@ -261,7 +266,7 @@ int main(int argc, char** argv) {
     try {
       built.emplace(start.base, start.table, task, ms);
     } catch (const std::invalid_argument& e) {
-      throw as_option_error(e);
+      throw_as_option_error(e);
     }
     endoproto::MechanicalObjective& objective = *built;
 

@@ -1,9 +1,10 @@
 #include "stages/optimise/worker_pool.hpp"
+#include "stages/common/available_cpus.hpp"
 
 namespace endoproto {
 
 WorkerPool::WorkerPool(int threads) {
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (threads <= 0) threads = available_cpus();
   for (int w = 1; w < threads; ++w) workers_.emplace_back([this, w] { work(w); });
 }
 

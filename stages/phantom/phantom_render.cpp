@@ -9,6 +9,7 @@
 
 #include "stages/phantom/bias_field.hpp"
 #include "stages/phantom/counter_noise.hpp"
+#include "stages/common/available_cpus.hpp"
 
 namespace endoproto {
 
@@ -76,7 +77,7 @@ Volume render_phantom_volume(const TubeDistanceField& field, const ImageGeometry
   const Eigen::Matrix3d step = g.world_from_index_linear();
 
   const std::int64_t nz = g.size[2];
-  int threads = p.threads > 0 ? p.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  int threads = p.threads > 0 ? p.threads : available_cpus();
   threads = int(std::min<std::int64_t>(threads, nz));
   std::atomic<std::int64_t> next_slice{0};
   std::vector<std::exception_ptr> failures(static_cast<std::size_t>(threads));

@@ -1,11 +1,12 @@
 #include "stages/render/tile_pool.hpp"
+#include "stages/common/available_cpus.hpp"
 
 #include <algorithm>
 
 namespace endoproto::render {
 
 TilePool::TilePool(int threads) {
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (threads <= 0) threads = available_cpus();
   workers_.reserve(static_cast<std::size_t>(threads - 1));
   for (int t = 1; t < threads; ++t) workers_.emplace_back([this] { worker_loop(); });
 }

@@ -148,15 +148,15 @@ int main(int argc, char** argv) {
     if (!gravity.empty()) {
       const auto g = endoproto::cli::parse_triple<double>("--gravity", gravity, endoproto::cli::expected_triple("X,Y,Z in m/s^2"));
       gravity_m_s2 = Eigen::Vector3d(g[0], g[1], g[2]);
-      if (gravity_m_s2.norm() > 1000.0) fail("--gravity", "value", "must be at most 1000 m/s^2");
+      if (gravity_m_s2.norm() > 1000.0) throw endoproto::cli::UsageError("--gravity: must be at most 1000 m/s^2");
     }
     if (insertion_force && (!std::isfinite(*insertion_force) || std::abs(*insertion_force) > 1000.0))
-      fail("--insertion-force", "value", "must be a finite force of at most 1000 N");
+      throw endoproto::cli::UsageError("--insertion-force: must be a finite force of at most 1000 N");
     if (target_radius && (!std::isfinite(*target_radius) || !(*target_radius > 0.0)))
-      fail("--target-radius", "value", "must be a finite positive distance in mm");
-    if (!(dt >= 0.0) || !std::isfinite(dt)) fail("--dt", "value", "must be a finite positive step");
+      throw endoproto::cli::UsageError("--target-radius: must be a finite positive distance in mm");
+    if (!(dt >= 0.0) || !std::isfinite(dt)) throw endoproto::cli::UsageError("--dt: must be a finite positive step");
     if (quiet_step && (!(*quiet_step >= 0.0) || !std::isfinite(*quiet_step) || *quiet_step > 1.0))
-      fail("--quiet-step", "value", "must be a finite step between 0 and 1 s");
+      throw endoproto::cli::UsageError("--quiet-step: must be a finite step between 0 and 1 s");
     const std::optional<std::filesystem::path> report =
         report_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(report_path);
     const ChainDesign design = read_chain_design(design_path);
@@ -170,7 +170,7 @@ int main(int argc, char** argv) {
     j["links"] = model.chain.n_links;
     if (step_order) {
       if (!std::isfinite(*step_order) || std::abs(*step_order) > 180.0)
-        fail("--step-order", "value", "must be a finite angle within 180 degrees");
+        throw endoproto::cli::UsageError("--step-order: must be a finite angle within 180 degrees");
       StepOrderOptions so;
       so.order_deg = *step_order;
       so.duration_s = duration > 0 ? duration : 3.0;
@@ -205,7 +205,7 @@ int main(int argc, char** argv) {
     }
 
     if (grid_path.empty() || centreline_path.empty())
-      fail("endoproto-simulate", "--grid/--centreline", "both are required unless --step-order is given");
+      throw endoproto::cli::UsageError("--grid, --centreline: both are required unless --step-order is given");
     const DistanceGrid grid = read_distance_grid(grid_path);
     CentrelineReadOptions co;
     co.file_frame = *parse_frame(centreline_frame);

@@ -259,27 +259,29 @@ TEST(MechanicalCli, BadInputIsOneLineExitOneBeforeAnyEvaluationAndLeavesNoOutput
 
   struct Case {
     std::string args, expected;
+    int exit_code = 1;  // 2: a usage error (an illegal value or combination of flags)
   };
   const std::string grid = " --grid " + q(phantom().grid);
   const std::vector<Case> cases = {
-      {"--level 2" + cl, "--init: value: level 2 starts from level 1's last generation"},
-      {"--level 3" + cl + " --init " + q(level2_population()), "--grid: level 3 simulates contact"},
-      {"--level 2" + cl + grid + " --init " + q(level1_population()), "--grid: level 2 simulates without contact"},
+      {"--level 2" + cl, "--init: level 2 starts from level 1's last generation", 2},
+      {"--level 3" + cl + " --init " + q(level2_population()), "--grid: level 3 simulates contact", 2},
+      {"--level 2" + cl + grid + " --init " + q(level1_population()), "--grid: level 2 simulates without contact", 2},
+      {"--level 3" + cl + grid + " --init " + q(level2_population()) + " --step-duration 2", "--step-duration: level 3", 2},
       {"--level 3" + cl + grid + " --init " + q(level1_population()), "l1-population.json: level: a level-1 population cannot start level 3"},
       {"--level 1" + cl + " --init " + q(level2_population()), "l2-population.json: level: a level-2 population cannot initialise level 1"},
       {"--level 2" + cl + " --init " + q(d / "edited.json"), "edited.json: layout.reals[0]: is sma.wire_diameter_mm [0.1, 0.3]"},
       {"--level 3" + cl + grid + " --init " + q(d / "past.json"), "past.json: individuals[0]: genome.lengths: must lie in"},
       {"--level 2" + cl + " --init " + q(d / "wide.json"), "wide.json: sma.lever_arm_mm: 2 mm lies outside"},
       {"--level 3" + cl + " --grid " + q(d / "elsewhere.nrrd") + " --init " + q(phantom().design), "elsewhere.nrrd: distance_mm: trajectory point 0"},
-      {"--level 2" + cl + " --init " + q(phantom().design) + " --population 0", "--population: must be at least 2 (got 0)"},
-      {"--level 3" + cl + grid + " --init " + q(phantom().design) + " --generations 0", "--generations: must be at least 1 (got 0)"},
-      {"--level 2" + cl + " --init " + q(phantom().design) + " --insertion-speed -1", "--insertion-speed: must be finite and > 0"},
+      {"--level 2" + cl + " --init " + q(phantom().design) + " --population 0", "--population: must be at least 2 (got 0)", 2},
+      {"--level 3" + cl + grid + " --init " + q(phantom().design) + " --generations 0", "--generations: must be at least 1 (got 0)", 2},
+      {"--level 2" + cl + " --init " + q(phantom().design) + " --insertion-speed -1", "--insertion-speed: must be finite and > 0", 2},
       {"--level 2 --centreline " + q(d / "empty.csv") + " --init " + q(phantom().design), "empty.csv"},
-      {"--level 4" + cl, "--level: expected 1, 2 or 3 (got 4)"},
+      {"--level 4" + cl, "--level: expected 1, 2 or 3 (got 4)", 2},
   };
   for (const Case& c : cases) {
     const RunResult r = run(c.args + outputs("bad"));
-    EXPECT_EQ(r.exit_code, 1) << c.args << "\n" << r.err;
+    EXPECT_EQ(r.exit_code, c.exit_code) << c.args << "\n" << r.err;
     EXPECT_EQ(line_count(r.err), 1) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.expected), std::string::npos) << c.args << "\n" << r.err;
     EXPECT_FALSE(any_output("bad")) << c.args;

@@ -158,14 +158,9 @@ TEST(OptimiseCli, BadInputIsOneLineExitOneAndLeavesNoOutput) {
       {"--centreline '" + (d / "one.csv").string() + "'", "one.csv"},
       {aorta() + " --target 0,0,0", "aorta-centerline.vtp: target: point (0, 0, 0) is"},
       {aorta() + " --target-branch 5", "aorta-centerline.vtp: target_branch: must lie in [0, 1]"},
-      {aorta() + " --population 0", "--population: must be at least 2 (got 0)"},
-      {aorta() + " --generations 0", "--generations: must be at least 1 (got 0)"},
-      {aorta() + " --elite 40", "--elite: must lie in [0, population) (got 40)"},
-      {aorta() + " --k 0", "--k: must be finite and > 0"},
       {aorta() + " --init '" + (d / "off-grid.json").string() + "'", "off-grid.json: links.lengths_mm[1]: 5 mm"},
       {aorta() + " --init '" + p20 + "'", "p20.json: layout.max_links: is 20, the run expects 40"},
       {aorta() + " --init '" + (d / "missing.json").string() + "'", "missing.json"},
-      {aorta() + " --grid g.nrrd", "--grid"},
   };
   for (const Case& c : cases) {
     const RunResult r = run("--level 1 " + c.args + outputs("bad"));
@@ -176,15 +171,41 @@ TEST(OptimiseCli, BadInputIsOneLineExitOneAndLeavesNoOutput) {
   }
 }
 
+TEST(OptimiseCli, ThreadsZeroCountsTheCpusTheProcessMayRunOn) {
+  // Under taskset -c 0 the process may run on one CPU: --threads 0 must use one thread, not the
+  // machine's cores (the report's threads).
+  const RunResult r = endoproto::testing::run_shell(
+      "taskset -c 0 '" + endoproto::testing::program_path("endoproto-optimise").string() + "' --level 1 " + aorta() +
+      " --generations 1 --threads 0" + outputs("taskset"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto report = nlohmann::json::parse(read_all(work_dir() / "taskset-report.json"));
+  EXPECT_EQ(report["threads"].get<int>(), 1);
+}
+
 TEST(OptimiseCli, UsageErrorsExitTwoWithOneLine) {
-  // The shared command-line contract (stages/common/cli_main.hpp): flags that do not parse, or
-  // exclude each other, are usage errors.
-  for (const std::string& args : {aorta() + " --target-branch 0 --target 1,2,3", aorta() + " --no-such-flag",
-                                 aorta() + " --population many"}) {
-    const RunResult r = run("--level 1 " + args + outputs("usage"));
-    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.err;
-    EXPECT_EQ(line_count(r.err), 1) << args << "\n" << r.err;
-    EXPECT_FALSE(any_output("usage")) << args;
+  // The shared command-line contract (stages/common/cli_main.hpp): flags that do not parse, illegal
+  // values and combinations, found while parsing or after, are usage errors.
+  struct Case {
+    std::string args, expected;
+  };
+  const std::vector<Case> cases = {
+      {aorta() + " --target-branch 0 --target 1,2,3", "--target"},
+      {aorta() + " --no-such-flag", "--no-such-flag"},
+      {aorta() + " --population many", "--population"},
+      {aorta() + " --population 0", "--population: must be at least 2 (got 0)"},
+      {aorta() + " --generations 0", "--generations: must be at least 1 (got 0)"},
+      {aorta() + " --elite 40", "--elite: must lie in [0, population) (got 40)"},
+      {aorta() + " --k 0", "--k: must be finite and > 0"},
+      {aorta() + " --target 1,2", "--target"},
+      {aorta() + " --grid g.nrrd", "--grid: level 1 is geometric and takes no grid"},
+      {aorta() + " --dt 1e-4", "level 1 is kinematic"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = run("--level 1 " + c.args + outputs("usage"));
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.err;
+    EXPECT_EQ(line_count(r.err), 1) << c.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.expected), std::string::npos) << c.args << "\n" << r.err;
+    EXPECT_FALSE(any_output("usage")) << c.args;
   }
   const RunResult v = run("--version");
   EXPECT_EQ(v.exit_code, 0);

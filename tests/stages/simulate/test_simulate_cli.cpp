@@ -250,8 +250,16 @@ TEST(SimulateCli, BadInputIsOneLineExitOneAndNothingWritten) {
   const fs::path ok_design = write_design("ok.json", {10, 10});
   expect_refused("--grid " + grid.string() + " --centreline " + off_cl.string() + " --design " +
                      ok_design.string(), "outside the grid's lumen");
-  expect_refused("--design " + ok_design.string(), "--grid");
-  // Usage errors (unknown flag) exit 2 under the shared command-line contract.
+  // Usage errors (an unknown flag, an illegal value or combination) exit 2 under the shared
+  // command-line contract, with nothing written.
+  for (const std::string& args : {"--design " + ok_design.string(),
+                                  "--design " + ok_design.string() + " --step-order 500",
+                                  "--design " + ok_design.string() + " --step-order 5 --dt -1"}) {
+    const RunResult r = run(args + " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
   const RunResult usage = run("--design " + ok_design.string() + " --step-order 5 --no-such-flag --out " + out.string());
   EXPECT_EQ(usage.exit_code, 2) << usage.err;
   EXPECT_FALSE(fs::exists(out));
