@@ -14,6 +14,8 @@ namespace {
 
 constexpr const char* kEnv = "ENDOPROTO_MAX_MEMORY_MB";
 
+std::int64_t g_budget_mb = 0;  // 0: none applied yet
+
 std::int64_t physical_memory_mb() {
   const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
   if (pages <= 0 || page <= 0) return std::int64_t{1} << 20;  // unknown: 1 TiB, the readers' own limits rule
@@ -47,7 +49,10 @@ std::int64_t default_max_memory_mb() {
   return physical_memory_mb();
 }
 
+std::int64_t memory_budget_mb() { return g_budget_mb > 0 ? g_budget_mb : default_max_memory_mb(); }
+
 void apply_memory_limit(std::string_view program, std::int64_t max_memory_mb) {
+  g_budget_mb = max_memory_mb;
   const MemoryModel m = memory_model(program);
   const ReadLimits builtin;
   ReadLimits limits = builtin;

@@ -31,6 +31,10 @@ std::int64_t default_max_memory_mb();
 // Lowers formats' default read limits to what `max_memory_mb` allows `program`.
 void apply_memory_limit(std::string_view program, std::int64_t max_memory_mb);
 
+// The budget last applied (the flag's, else the default's), MiB: for a program whose peak also
+// grows with settings other than its input's size (the optimiser's population).
+std::int64_t memory_budget_mb();
+
 // Adds --max-memory-mb to `app` (its help states the program's model) and applies the default
 // budget at once, and the given one when it is parsed. An invalid value is a usage error.
 void add_memory_limit_flag(CLI::App& app);

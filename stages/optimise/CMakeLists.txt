@@ -15,15 +15,34 @@ add_library(endoproto_optimise STATIC
   mechanical_task.cpp
   mechanical_objective.cpp
   mechanical_population.cpp
-  run_report.cpp)
+  run_report.cpp
+  ga_bytes.cpp
+  checkpoint_file.cpp
+  run_memory.cpp)
 target_include_directories(endoproto_optimise PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(endoproto_optimise SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(endoproto_optimise
   PUBLIC endoproto_formats endoproto_simulate
   PRIVATE pcl_common pcl_kdtree Threads::Threads nlohmann_json::nlohmann_json)
 
+# How the program runs the search: memory budget, checkpoints and MPI ranks. MPI (Debian's Open
+# MPI) is linked here only, and initialised only under a launcher; without it the program runs on
+# one process and refuses a launch by mpirun.
+find_package(MPI COMPONENTS C QUIET)
+if(MPI_C_FOUND)
+  add_library(endoproto_optimise_run STATIC run_control.cpp mpi_run.cpp)
+  target_link_libraries(endoproto_optimise_run PRIVATE MPI::MPI_C)
+  # The C API only: mpi.h would otherwise pull in the deprecated C++ bindings (libmpi_cxx).
+  target_compile_definitions(endoproto_optimise_run PRIVATE OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
+else()
+  message(STATUS "endoproto-optimise: no MPI (libopenmpi-dev): one process only")
+  add_library(endoproto_optimise_run STATIC run_control.cpp mpi_run_none.cpp)
+endif()
+target_link_libraries(endoproto_optimise_run PUBLIC endoproto_optimise endoproto_cli)
+target_compile_definitions(endoproto_optimise_run PRIVATE ENDOPROTO_VERSION="${PROJECT_VERSION}")
+
 add_executable(endoproto-optimise main.cpp)
-target_link_libraries(endoproto-optimise PRIVATE endoproto_large_pages endoproto_optimise endoproto_cli CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(endoproto-optimise PRIVATE endoproto_large_pages endoproto_optimise_run endoproto_optimise endoproto_cli CLI11::CLI11 nlohmann_json::nlohmann_json)
 endoproto_solver_lto_program(endoproto-optimise)
 
 # The CLI tests run the executables (endoproto-simulate replays a best design): build them first.

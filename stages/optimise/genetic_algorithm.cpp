@@ -33,6 +33,8 @@ void rank(std::vector<Individual>& population) {
   });
 }
 
+constexpr std::size_t kDiversitySample = 1415;  // 10^6 pairs
+
 GenerationRecord summarise(const Objective& objective, const std::vector<Individual>& population, int generation,
                            long evaluations, double wall_time_s) {
   GenerationRecord r;
@@ -42,11 +44,16 @@ GenerationRecord summarise(const Objective& objective, const std::vector<Individ
   double sum = 0.0;
   for (const Individual& ind : population) sum += ind.evaluation.fitness;
   r.mean = sum / double(population.size());
+  // Every pair up to kDiversitySample individuals; beyond, the pairs of an evenly strided sample of
+  // the ranked population (every pair of 10^4 individuals took 50 s; the sample's 10^6 pairs
+  // take about 1 s, and a population of 40 is measured exactly as before).
+  const std::size_t n = population.size();
+  const std::size_t m = std::min(n, kDiversitySample);
   double d = 0.0;
   long pairs = 0;
-  for (std::size_t a = 0; a < population.size(); ++a)
-    for (std::size_t b = a + 1; b < population.size(); ++b, ++pairs)
-      d += objective.distance(population[a].genome, population[b].genome);
+  for (std::size_t a = 0; a < m; ++a)
+    for (std::size_t b = a + 1; b < m; ++b, ++pairs)
+      d += objective.distance(population[a * n / m].genome, population[b * n / m].genome);
   r.diversity = pairs > 0 ? d / double(pairs) : 0.0;
   r.evaluations = evaluations;
   r.wall_time_s = wall_time_s;
@@ -81,8 +88,39 @@ int tournament_select(int population_size, int tournament_size, RandomStream& rn
   return static_cast<int>(winner);
 }
 
+namespace {
+
+// The run's own threads evaluate every slot.
+class LocalEvaluator final : public BatchEvaluator {
+ public:
+  explicit LocalEvaluator(WorkerPool& pool) : pool_(pool) {}
+  int workers() const override { return pool_.size(); }
+  void evaluate(EvaluationBatch& batch, const std::function<void(std::size_t, int)>& evaluate_here) override {
+    pool_.parallel_for(batch.slots.size(), evaluate_here);
+  }
+
+ private:
+  WorkerPool& pool_;
+};
+
+bool stagnated(const GaSettings& s, const std::vector<GenerationRecord>& history, int g) {
+  const int G = s.stagnation_generations;
+  if (G <= 0 || g < G) return false;
+  const double before = history[static_cast<std::size_t>(g - G)].mean;
+  return history.back().mean - before <= s.stagnation_epsilon * std::abs(before);
+}
+
+}  // namespace
+
 GaResult run_genetic_algorithm(Objective& objective, const GaSettings& s, const std::vector<Genome>& initial,
                                const std::function<void(const GenerationRecord&)>& on_generation) {
+  GaHooks hooks;
+  hooks.on_generation = on_generation;
+  return run_genetic_algorithm(objective, s, initial, hooks);
+}
+
+GaResult run_genetic_algorithm(Objective& objective, const GaSettings& s, const std::vector<Genome>& initial,
+                               const GaHooks& hooks) {
   validate_ga_settings(s);
   const GenomeLayout& layout = objective.layout();
   if (initial.size() > static_cast<std::size_t>(s.population))
@@ -90,76 +128,102 @@ GaResult run_genetic_algorithm(Objective& objective, const GaSettings& s, const 
                                 std::to_string(s.population));
   for (std::size_t i = 0; i < initial.size(); ++i)
     validate_genome(layout, initial[i], "initial[" + std::to_string(i) + "]");
+  const std::size_t n = static_cast<std::size_t>(s.population);
+  if (hooks.resume) {
+    const GaState& r = *hooks.resume;
+    if (r.population.size() != n)
+      throw std::invalid_argument("resume: the state holds " + std::to_string(r.population.size()) +
+                                  " individuals, the run's population is " + std::to_string(n));
+    if (r.generation < 0 || r.generation > s.generations || r.history.size() != std::size_t(r.generation) + 1)
+      throw std::invalid_argument("resume: the state is at generation " + std::to_string(r.generation) +
+                                  " of a run of " + std::to_string(s.generations));
+    for (std::size_t i = 0; i < n; ++i)
+      validate_genome(layout, r.population[i].genome, "resume: population[" + std::to_string(i) + "]");
+  }
 
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   const double cpu0 = process_cpu_seconds();
   const auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
 
-  WorkerPool pool(s.threads);
-  objective.prepare_workers(pool.size());
-  const std::size_t n = static_cast<std::size_t>(s.population);
+  WorkerPool pool(hooks.evaluator ? 1 : s.threads);
+  LocalEvaluator local(pool);
+  BatchEvaluator& evaluator = hooks.evaluator ? *hooks.evaluator : local;
+  objective.prepare_workers(evaluator.workers());
 
-  const auto evaluate = [&](Individual& ind, int generation, std::size_t slot, int worker) {
-    RandomStream rng(s.seed, static_cast<std::uint64_t>(generation), slot, StreamPurpose::Evaluate);
-    ind.evaluation = objective.evaluate(ind.genome, EvaluationContext{&rng, worker});
-    if (!std::isfinite(ind.evaluation.fitness))
-      throw std::runtime_error("objective returned a non-finite fitness for generation " +
-                               std::to_string(generation) + " slot " + std::to_string(slot));
+  // Evaluates the batch's slots of `individuals` for generation g, whoever evaluates them.
+  const auto evaluate_all = [&](std::vector<Individual>& individuals, int g, std::vector<std::size_t> slots) {
+    EvaluationBatch batch{g, &individuals, std::move(slots)};
+    evaluator.evaluate(batch, [&](std::size_t i, int worker) {
+      const std::size_t slot = batch.slots[i];
+      Individual& ind = individuals[slot];
+      RandomStream rng(s.seed, static_cast<std::uint64_t>(g), slot, StreamPurpose::Evaluate);
+      ind.evaluation = objective.evaluate(ind.genome, EvaluationContext{&rng, worker});
+    });
+    for (std::size_t slot : batch.slots)
+      if (!std::isfinite(individuals[slot].evaluation.fitness))
+        throw std::runtime_error("objective returned a non-finite fitness for generation " + std::to_string(g) +
+                                 " slot " + std::to_string(slot));
   };
 
-  std::vector<Individual> population(n);
-  pool.parallel_for(n, [&](std::size_t slot, int worker) {
-    if (slot < initial.size()) {
-      population[slot].genome = initial[slot];
-    } else {
-      RandomStream rng(s.seed, 0, slot, StreamPurpose::Initialise);
-      population[slot].genome = random_genome(layout, rng);
-    }
-    evaluate(population[slot], 0, slot, worker);
-  });
-  long evaluations = static_cast<long>(n);
-  rank(population);
-
-  GaResult result;
-  result.threads = pool.size();
-  result.best = population.front();
-  result.history.push_back(summarise(objective, population, 0, evaluations, seconds()));
-  if (on_generation) on_generation(result.history.back());
+  GaState st;
+  if (hooks.resume) {
+    st = *hooks.resume;
+  } else {
+    st.population.resize(n);
+    pool.parallel_for(n, [&](std::size_t slot, int) {
+      if (slot < initial.size()) {
+        st.population[slot].genome = initial[slot];
+      } else {
+        RandomStream rng(s.seed, 0, slot, StreamPurpose::Initialise);
+        st.population[slot].genome = random_genome(layout, rng);
+      }
+    });
+    std::vector<std::size_t> all(n);
+    std::iota(all.begin(), all.end(), std::size_t{0});
+    evaluate_all(st.population, 0, std::move(all));
+    st.evaluations = static_cast<long>(n);
+    rank(st.population);
+    st.best = st.population.front();
+    st.history.push_back(summarise(objective, st.population, 0, st.evaluations, seconds()));
+    if (hooks.on_generation) hooks.on_generation(st.history.back());
+    if (hooks.on_state) hooks.on_state(st);
+  }
 
   const std::size_t elites = static_cast<std::size_t>(s.elite_count);
   std::vector<Individual> next(n);
-  for (int g = 1; g <= s.generations; ++g) {
-    pool.parallel_for(n, [&](std::size_t slot, int worker) {
+  std::vector<std::size_t> bred(n - elites);
+  std::iota(bred.begin(), bred.end(), elites);
+  for (int g = st.generation + 1; g <= s.generations && !st.stopped_on_stagnation; ++g) {
+    pool.parallel_for(n, [&](std::size_t slot, int) {
       if (slot < elites) {
-        next[slot] = population[slot];
+        next[slot] = st.population[slot];
         return;
       }
       RandomStream rng(s.seed, static_cast<std::uint64_t>(g), slot, StreamPurpose::Breed);
-      const Genome& a = population[tournament_select(s.population, s.tournament_size, rng)].genome;
-      const Genome& b = population[tournament_select(s.population, s.tournament_size, rng)].genome;
+      const Genome& a = st.population[tournament_select(s.population, s.tournament_size, rng)].genome;
+      const Genome& b = st.population[tournament_select(s.population, s.tournament_size, rng)].genome;
       next[slot].genome = rng.bernoulli(s.crossover_rate) ? uniform_crossover(layout, a, b, rng) : a;
       mutate(layout, s.mutation, next[slot].genome, rng);
-      evaluate(next[slot], g, slot, worker);
     });
-    evaluations += static_cast<long>(n - elites);
-    population.swap(next);
-    rank(population);
-    if (population.front().evaluation.fitness > result.best.evaluation.fitness) result.best = population.front();
-    result.history.push_back(summarise(objective, population, g, evaluations, seconds()));
-    if (on_generation) on_generation(result.history.back());
-
-    const int G = s.stagnation_generations;
-    if (G > 0 && g >= G) {
-      const double before = result.history[static_cast<std::size_t>(g - G)].mean;
-      if (result.history.back().mean - before <= s.stagnation_epsilon * std::abs(before)) {
-        result.stopped_on_stagnation = true;
-        break;
-      }
-    }
+    evaluate_all(next, g, bred);
+    st.evaluations += static_cast<long>(n - elites);
+    st.population.swap(next);
+    rank(st.population);
+    if (st.population.front().evaluation.fitness > st.best.evaluation.fitness) st.best = st.population.front();
+    st.history.push_back(summarise(objective, st.population, g, st.evaluations, seconds()));
+    st.generation = g;
+    st.stopped_on_stagnation = stagnated(s, st.history, g);
+    if (hooks.on_generation) hooks.on_generation(st.history.back());
+    if (hooks.on_state) hooks.on_state(st);
   }
-  result.population = std::move(population);
-  result.evaluations = evaluations;
+  GaResult result;
+  result.threads = evaluator.threads();
+  result.population = std::move(st.population);
+  result.best = std::move(st.best);
+  result.history = std::move(st.history);
+  result.evaluations = st.evaluations;
+  result.stopped_on_stagnation = st.stopped_on_stagnation;
   result.wall_time_s = seconds();
   result.cpu_time_s = process_cpu_seconds() - cpu0;
   return result;

@@ -38,7 +38,7 @@ struct GaSettings {
   int population = 40;   // >= 2
   int generations = 80;  // >= 1: steps after the initial population
   std::uint64_t seed = 1;
-  int threads = 0;  // <= 0: one per hardware core
+  int threads = 0;  // <= 0: one per CPU the process may run on (available_cpus)
   int tournament_size = 3;
   double crossover_rate = 0.9;
   MutationRates mutation;
@@ -56,7 +56,8 @@ struct Individual {
 struct GenerationRecord {
   int generation = 0;
   double best = 0.0, mean = 0.0, worst = 0.0;  // fitness over the population
-  double diversity = 0.0;                      // mean pairwise Objective::distance, in [0, 1]
+  double diversity = 0.0;  // mean pairwise Objective::distance, in [0, 1] (over a strided sample of 1415
+                           // individuals, 10^6 pairs, in a larger population)
   long evaluations = 0;                        // objective calls so far
   double wall_time_s = 0.0;                    // since the run started
 };
@@ -75,6 +76,43 @@ struct GaResult {
 // Throws std::invalid_argument naming the setting ("population: must be at least 2 (got 0)").
 void validate_ga_settings(const GaSettings& settings);
 
+// A run after a generation: all it needs to go on as if it had never stopped (every random
+// stream is a function of the seed, the generation and the slot, so no generator state is kept).
+struct GaState {
+  int generation = 0;                  // generations done, 0: the initial population evaluated
+  std::vector<Individual> population;  // best first
+  Individual best;
+  std::vector<GenerationRecord> history;  // generations 0..generation
+  long evaluations = 0;
+  bool stopped_on_stagnation = false;
+};
+
+// One generation's evaluations: slots[i] of `individuals`, each with its own stream
+// (seed, generation, slot, Evaluate). evaluate_here(i, worker) evaluates the i-th in this process
+// on workspace `worker` (in [0, workers)); an evaluator may instead evaluate elsewhere and store
+// the same Evaluation (a distributed run).
+struct EvaluationBatch {
+  int generation = 0;
+  std::vector<Individual>* individuals = nullptr;
+  std::vector<std::size_t> slots;
+};
+class BatchEvaluator {
+ public:
+  virtual ~BatchEvaluator() = default;
+  // The workspaces evaluate_here may be called with (Objective::prepare_workers).
+  virtual int workers() const = 0;
+  // The threads that evaluate in this process (GaResult::threads).
+  virtual int threads() const { return workers(); }
+  virtual void evaluate(EvaluationBatch& batch, const std::function<void(std::size_t, int)>& evaluate_here) = 0;
+};
+
+struct GaHooks {
+  std::function<void(const GenerationRecord&)> on_generation;  // progress display
+  std::function<void(const GaState&)> on_state;                 // after each generation: a checkpoint
+  const GaState* resume = nullptr;   // continue this state (initial genomes are then ignored)
+  BatchEvaluator* evaluator = nullptr;  // default: the run's threads
+};
+
 // Runs the algorithm. `initial` genomes (at most settings.population, each valid for the
 // objective's layout, else FormatError naming "initial[i]") fill the first slots of the initial
 // population; random genomes fill the rest. `on_generation` is called after each generation
@@ -82,6 +120,11 @@ void validate_ga_settings(const GaSettings& settings);
 GaResult run_genetic_algorithm(Objective& objective, const GaSettings& settings,
                                const std::vector<Genome>& initial = {},
                                const std::function<void(const GenerationRecord&)>& on_generation = {});
+// The same with checkpoints, a resumed state and another evaluator. A resumed state must come
+// from a run of the same objective and settings (its population size and generation are checked,
+// std::invalid_argument "resume: ..."); the result is then the uninterrupted run's.
+GaResult run_genetic_algorithm(Objective& objective, const GaSettings& settings, const std::vector<Genome>& initial,
+                               const GaHooks& hooks);
 
 // Index in [0, population_size) of a tournament winner, for a population sorted best first.
 int tournament_select(int population_size, int tournament_size, RandomStream& rng);

@@ -4,7 +4,8 @@
 // 3 full mechanical (actuator and joint parameters through the simulator,
 // stages/optimise/mechanical_objective.hpp). Follows stages/common/cli_main.hpp: usage errors
 // exit 2; bad input and failures one line on stderr and exit 1, before any evaluation, with no
-// output file written.
+// output file written. The search itself runs within the memory budget, with checkpoints and
+// over MPI ranks when a launcher starts the program (stages/optimise/run_control.hpp).
 #include <CLI/CLI.hpp>
 
 #include <cmath>
@@ -21,11 +22,16 @@
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/memory_limit.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/optimise/genetic_algorithm.hpp"
 #include "stages/optimise/level1_objective.hpp"
+#include "stages/optimise/mechanical_genes.hpp"
+#include "stages/optimise/mechanical_objective.hpp"
 #include "stages/optimise/mechanical_population.hpp"
 #include "stages/optimise/population_file.hpp"
+#include "stages/optimise/checkpoint_file.hpp"
+#include "stages/optimise/run_control.hpp"
 #include "stages/optimise/run_report.hpp"
 #include "stages/optimise/trajectory.hpp"
 
@@ -116,11 +122,17 @@ int main(int argc, char** argv) {
                                  "Generations after the initial population (default 80 at level 1, 10 at level 2, 8 "
                                  "at level 3)");
   app.add_option("--seed", seed, "Random seed (results are identical for any --threads)")->capture_default_str();
-  app.add_option("--threads", ga.threads, "Evaluation threads (0: all cores)")->capture_default_str();
+  app.add_option("--threads", ga.threads, "Evaluation threads of this process (0: every CPU it may run on; under MPI, per rank)")->capture_default_str();
   app.add_option("--out", out_path, "Best design (ChainDesign JSON, for endoproto-simulate)")->required();
   app.add_option("--history", history_path, "Per-generation history (CSV)");
   app.add_option("--population-out", population_path, "Last population (JSON), to continue or to start the next level");
   app.add_option("--report", report_path, "Report (JSON)");
+  endoproto::RunControl control;
+  app.add_option("--checkpoint", control.checkpoint_path,
+                 "Write the search's state here after each generation (binary, atomically), for --resume");
+  app.add_option("--resume", control.resume_path,
+                 "Continue the search from this --checkpoint file (same settings and inputs; --generations may be "
+                 "larger): the outputs are the uninterrupted run's");
   app.add_option("--max-links", l1.max_links, "Level 1: largest link count the genome expresses")->capture_default_str();
   app.add_option("--k", l1.k, "Level 1: k of f = good * i * exp(-k dist) and of good")->capture_default_str();
   app.add_option("--n-max", l1.n_max, "Level 1: link count at which good = 2")->capture_default_str();
@@ -159,6 +171,9 @@ int main(int argc, char** argv) {
   endoproto::cli::add_common_flags(app, common);
 
   return endoproto::cli::run(app, argc, argv, [&]() -> int {
+    // Under mpirun or srun every rank runs this body; rank 0 alone writes (run_control.hpp).
+    std::optional<endoproto::MpiRun> mpi;
+    if (endoproto::mpi_launched()) control.mpi = &mpi.emplace();
     if (level < 1 || level > 3)
       throw endoproto::cli::UsageError("--level: expected 1, 2 or 3 (got " + std::to_string(level) + ")");
     if (level > 1 && pop_opt->count() == 0) ga.population = level == 2 ? 16 : 12;
@@ -192,6 +207,13 @@ int main(int argc, char** argv) {
     check_output(history_path, "--history");
     check_output(population_path, "--population-out");
     check_output(report_path, "--report");
+    check_output(control.checkpoint_path, "--checkpoint");
+    control.population_out = !population_path.empty();
+    control.base_mb = endoproto::cli::memory_model("endoproto-optimise").base_mb;
+    std::vector<std::pair<std::string, std::string>> key = {
+        {"centreline", endoproto::file_digest(centreline_path)}, {"frame", frame},
+        {"target", target_text}, {"target_branch", target_branch ? std::to_string(*target_branch) : "-"},
+        {"target_tolerance", std::to_string(target.max_point_offset_mm)}, {"init", endoproto::file_digest(init_path)}};
     if (target_branch) target.branch = *target_branch;
     if (!target_text.empty()) target.point_mm = parse_point(target_text, "--target");
 
@@ -223,9 +245,19 @@ int main(int argc, char** argv) {
         throw_as_option_error(e);
       }
       endoproto::Level1Objective& objective = *built;
+      endoproto::check_memory(objective.layout(), static_cast<int>(objective.figure_names().size()), ga, control);
       const std::vector<endoproto::Genome> initial = endoproto::initial_genomes(init, objective, ga.population);
+      char l1_text[160];
+      std::snprintf(l1_text, sizeof l1_text, "max_links=%d k=%.17g n_max=%.17g steps=%d samples=%d", l1.max_links, l1.k,
+                    l1.n_max, l1.follow.progression_steps, l1.follow.samples_per_step);
+      key.push_back({"level1", l1_text});
+      control.key = endoproto::run_key(1, ga, key);
       bar("generation", 0.0);  // elapsed_s then counts from the run's start, as wall_time_s does
-      const endoproto::GaResult result = endoproto::run_genetic_algorithm(objective, ga, initial, progress);
+      int worker_exit = 0;
+      const std::optional<endoproto::GaResult> run =
+          endoproto::run_controlled(objective, ga, initial, progress, control, &worker_exit);
+      if (!run) return worker_exit;
+      const endoproto::GaResult& result = *run;
 
       const endoproto::Level1Figures best = objective.figures(result.best.genome, result.best.evaluation);
       endoproto::write_chain_design(out_path, endoproto::level1_best_design(init.base_design, best, ga.seed));
@@ -240,10 +272,12 @@ int main(int argc, char** argv) {
         info.settings = &ga;
         info.result = &result;
         info.threads = result.threads;
+        info.ranks = endoproto::run_ranks(control);
         info.centreline = centreline_path;
         info.init = init_path;
         endoproto::write_file_atomic(report_path, endoproto::level1_report_json_text(info));
       }
+      if (mpi) mpi->finish(0);
       std::printf(
           "best: %d links, %.0f mm, f = %.6g, reached %d/%d, max distance %.3f mm; %ld evaluations in %.3f s\n",
           best.n_links, best.total_length_mm, best.f, best.reached_index, best.target_index, best.max_distance_mm,
@@ -253,6 +287,8 @@ int main(int argc, char** argv) {
 
     // Levels 2 and 3: everything is checked before the grid is read and the first simulation runs.
     if (insertion_speed) init.base_design.base.insertion_speed_mm_per_s = *insertion_speed;
+    endoproto::check_memory(endoproto::mechanical_layout(1),
+                            static_cast<int>(endoproto::MechanicalFigures::names().size()), ga, control);
     const endoproto::MechanicalStart start =
         endoproto::mechanical_start(init, level, trajectory, ga.population, ga.seed);
     endoproto::MechanicalSettings ms = endoproto::default_mechanical_settings(level);
@@ -270,9 +306,18 @@ int main(int argc, char** argv) {
     }
     endoproto::MechanicalObjective& objective = *built;
 
-    const endoproto::MechanicalFigures reference = objective.evaluate_design(objective.decode(start.reference));
+    const auto optional_text = [](const std::optional<double>& v) { return v ? std::to_string(*v) : "-"; };
+    key.insert(key.end(), {{"grid", endoproto::file_digest(grid_path)}, {"insertion_speed", optional_text(insertion_speed)},
+                           {"step_duration", optional_text(step_duration)}, {"settle", optional_text(settle)},
+                           {"dt", optional_text(dt)}});
+    control.key = endoproto::run_key(level, ga, key);
     bar("generation", 0.0);  // elapsed_s then counts from the run's start, as wall_time_s does
-    const endoproto::GaResult result = endoproto::run_genetic_algorithm(objective, ga, start.initial, progress);
+    int worker_exit = 0;
+    const std::optional<endoproto::GaResult> run =
+        endoproto::run_controlled(objective, ga, start.initial, progress, control, &worker_exit);
+    if (!run) return worker_exit;
+    const endoproto::GaResult& result = *run;
+    const endoproto::MechanicalFigures reference = objective.evaluate_design(objective.decode(start.reference));
     const endoproto::MechanicalFigures best = endoproto::MechanicalFigures::unpack(result.best.evaluation.figures);
 
     endoproto::write_chain_design(out_path, endoproto::mechanical_best_design(objective, result.best.genome, best, ga.seed));
@@ -288,6 +333,7 @@ int main(int argc, char** argv) {
       info.settings = &ga;
       info.result = &result;
       info.threads = result.threads;
+      info.ranks = endoproto::run_ranks(control);
       info.centreline = centreline_path;
       info.grid = grid_path;
       info.init = init_path;
@@ -305,6 +351,7 @@ int main(int argc, char** argv) {
         std::isfinite(best.reached_index) ? static_cast<int>(best.reached_index) : -1,
         static_cast<int>(best.target_index), best.max_distance_mm, result.evaluations, result.wall_time_s,
         result.cpu_time_s);
+    if (mpi) mpi->finish(0);
     return 0;
   });
 }

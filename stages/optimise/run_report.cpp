@@ -111,7 +111,7 @@ ordered_json mechanical_candidate_json(const MechanicalObjective& o, const Chain
 ordered_json term_json(const CostTerm& t) { return {{"weight", t.weight}, {"scale", t.scale}}; }
 
 // The keys every level's report starts with: what the file is, and the run's size and cost.
-ordered_json report_header(int level, const GaSettings& s, const GaResult& r, int threads) {
+ordered_json report_header(int level, const GaSettings& s, const GaResult& r, int threads, int ranks) {
   ordered_json j;
   j["format"] = "endoproto-optimise-report";
   j["version"] = 1;
@@ -123,6 +123,7 @@ ordered_json report_header(int level, const GaSettings& s, const GaResult& r, in
   j["evaluations"] = r.evaluations;
   j["seed"] = s.seed;
   j["threads"] = threads;
+  j["ranks"] = ranks;
   j["wall_time_s"] = r.wall_time_s;
   j["evaluations_per_s"] = r.wall_time_s > 0.0 ? double(r.evaluations) / r.wall_time_s : 0.0;
   j["cpu_time_s"] = r.cpu_time_s;
@@ -172,7 +173,7 @@ std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
   const MechanicalFigures best = MechanicalFigures::unpack(r.best.evaluation.figures);
   const ChainDesign best_design = o.decode(r.best.genome);
   const ChainDesign ref_design = o.decode(info.reference_genome);
-  ordered_json j = report_header(ms.level, s, r, info.threads);
+  ordered_json j = report_header(ms.level, s, r, info.threads, info.ranks);
   j["best"] = mechanical_candidate_json(o, best_design, best);
   j["reference"] = mechanical_candidate_json(o, ref_design, info.reference);
   j["reference"]["what"] = "level 1's best link lengths with the base design's actuator and joint parameters";
@@ -266,7 +267,7 @@ std::string level1_report_json_text(const Level1RunInfo& info) {
   const Level1Settings& l1 = o.settings();
   const Trajectory& t = o.follower().trajectory();
   using json = nlohmann::ordered_json;
-  json j = report_header(1, s, r, info.threads);
+  json j = report_header(1, s, r, info.threads, info.ranks);
   j["best"] = {{"f", best.f},
                {"n_links", best.n_links},
                {"link_lengths_mm", best.link_lengths_mm},

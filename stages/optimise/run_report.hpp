@@ -4,7 +4,7 @@
 // History CSV: a header line, then one row per generation (0 = the initial population):
 //   generation,best,mean,worst,diversity,evaluations,wall_time_s
 // Level-1 report JSON keys that scripts rely on: level, population, generations (run), evaluations,
-// seed, threads, wall_time_s, evaluations_per_s, and best {f, n_links, link_lengths_mm,
+// seed, threads, ranks (MPI processes), wall_time_s, evaluations_per_s, and best {f, n_links, link_lengths_mm,
 // total_length_mm, reached_index, target_index, max_distance_mm, mean_distance_mm}; plus
 // cpu_time_s (all threads), the settings and the trajectory, for the record. Points are LPS mm.
 #pragma once
@@ -29,6 +29,7 @@ struct Level1RunInfo {
   const GaSettings* settings = nullptr;
   const GaResult* result = nullptr;
   int threads = 0;                 // workers used
+  int ranks = 1;                   // MPI processes (1: none)
   std::string centreline;          // input path, for the record
   std::string init;                // --init path or empty
 };
@@ -55,6 +56,7 @@ struct MechanicalRunInfo {
   const GaSettings* settings = nullptr;
   const GaResult* result = nullptr;
   int threads = 0;
+  int ranks = 1;
   std::string centreline, grid, init;  // input paths, for the record
   MechanicalFigures reference;         // evaluate_design of the reference
   Genome reference_genome;

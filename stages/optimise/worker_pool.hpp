@@ -15,7 +15,8 @@ namespace endoproto {
 
 class WorkerPool {
  public:
-  // threads <= 0: one per hardware core. The calling thread works too, so `threads` is the total.
+  // threads <= 0: one per CPU the process may run on (available_cpus). The calling thread works
+  // too, so `threads` is the total.
   explicit WorkerPool(int threads);
   ~WorkerPool();
   WorkerPool(const WorkerPool&) = delete;

@@ -8,8 +8,14 @@
 #include <cmath>
 #include <vector>
 
+#include <filesystem>
+
 #include "formats/centreline.hpp"
+#include "formats/centreline_io/centreline_io.hpp"
+#include "formats/chain_design.hpp"
 #include "formats/distance_grid.hpp"
+#include "formats/distance_grid_io.hpp"
+#include "stages/optimise/phantom_trajectories.hpp"
 #include "stages/optimise/polyline_distance.hpp"
 #include "stages/optimise/trajectory.hpp"
 
@@ -55,6 +61,27 @@ inline Centreline trajectory_centreline(const Trajectory& t, double radius_mm) {
   c.branches.push_back(std::move(b));
   build_nodes(c);
   return c;
+}
+
+// The CLI tests' duct, written into `dir`: an S-curve (lead 8 mm, two quarter circles of 15 mm
+// radius in perpendicular planes, lead 8 mm: 63 mm), its centreline, a tube of 3 mm radius around
+// it, and a design of nine links (58 mm: it fits).
+struct SCurveDuct {
+  std::filesystem::path centreline, grid, design;
+};
+
+inline SCurveDuct write_s_curve_duct(const std::filesystem::path& dir) {
+  SCurveDuct ph;
+  const Trajectory t = s_curve_trajectory(15, 8);
+  ph.centreline = dir / "s-curve.json";
+  ph.grid = dir / "s-curve.nrrd";
+  ph.design = dir / "nine.json";
+  write_centreline(ph.centreline, trajectory_centreline(t, 3.0));
+  write_distance_grid(ph.grid, tube_grid(t.points_mm, 3.0));
+  ChainDesign nine;
+  nine.links.lengths_mm = {8, 6, 6, 6, 6, 6, 6, 6, 8};
+  write_chain_design(ph.design, nine);
+  return ph;
 }
 
 }  // namespace endoproto::testing

@@ -48,27 +48,11 @@ std::string q(const fs::path& p) {
   return s;
 }
 
-// The phantom: an S-curve (lead 8 mm, two quarter circles of 15 mm radius in perpendicular
-// planes, lead 8 mm: 63 mm), its centreline and a tube of 3 mm radius around it. Written once.
-struct Phantom {
-  fs::path centreline, grid, design;
-};
+// The phantom: mechanical_fixtures.hpp's S-curve duct. Written once.
+using Phantom = endoproto::testing::SCurveDuct;
 
 const Phantom& phantom() {
-  static const Phantom p = [] {
-    Phantom ph;
-    const fs::path d = work_dir();
-    const Trajectory t = s_curve_trajectory(15, 8);
-    ph.centreline = d / "s-curve.json";
-    ph.grid = d / "s-curve.nrrd";
-    ph.design = d / "nine.json";
-    write_centreline(ph.centreline, endoproto::testing::trajectory_centreline(t, 3.0));
-    write_distance_grid(ph.grid, endoproto::testing::tube_grid(t.points_mm, 3.0));
-    ChainDesign nine;
-    nine.links.lengths_mm = {8, 6, 6, 6, 6, 6, 6, 6, 8};  // 58 mm: fits the 63 mm duct
-    write_chain_design(ph.design, nine);
-    return ph;
-  }();
+  static const Phantom p = endoproto::testing::write_s_curve_duct(work_dir());
   return p;
 }
 
