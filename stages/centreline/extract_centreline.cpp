@@ -7,6 +7,7 @@
 
 #include "formats/error.hpp"
 #include "stages/centreline/centreline_steps.hpp"
+#include "stages/common/available_cpus.hpp"
 
 namespace endoproto {
 
@@ -89,7 +90,7 @@ CentrelineResult extract_centreline(const DistanceGrid& grid, const CentrelineOp
   const ImageGeometry& g = grid.geometry;
   const int threads = options.threads > 0
                           ? options.threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+                          : available_cpus();
 
   // 1. Lumen.
   const LumenVoxels lumen = build_lumen_voxels(grid, where);
