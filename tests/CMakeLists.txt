@@ -71,6 +71,10 @@ endif()
 if(TARGET test_follower_entry AND TARGET endoproto_centreline)
   target_link_libraries(test_follower_entry PRIVATE endoproto_centreline)
 endif()
+# So does follow in the simulator.
+if(TARGET test_follow_own_centreline AND TARGET endoproto_centreline)
+  target_link_libraries(test_follow_own_centreline PRIVATE endoproto_centreline)
+endif()
 
 # The no-allocation checks count heap allocations through one replaced global operator new.
 foreach(t test_simulator test_self_collision)
