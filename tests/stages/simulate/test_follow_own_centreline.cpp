@@ -181,22 +181,25 @@ TEST(FollowOwnCentreline, BentTubeFromAnOffAxisSource) {
   EXPECT_FALSE(serves_as_the_reference(h, b));
 }
 
-TEST(FollowOwnCentreline, AortaToTheLeftIliacEnd) {
-  // The aorta case's duct (samples/cases/aorta.mk: the raw scan devoxelised with its settings)
-  // and our centreline from VMTK's source to the left iliac end (LPS), beside VMTK's centreline
-  // (RAS) of the same path on the same grid. The hooked one: ours from a source 3 mm off its
-  // start, across the entry axis.
+namespace {
+
+// The aorta case's duct (samples/cases/aorta.mk: the raw scan devoxelised with its settings) and
+// our centreline from VMTK's source to one iliac end (LPS), beside VMTK's centreline (RAS) of the
+// same path on the same grid, and ours hooked from a source 3 mm off its start, across the entry
+// axis. The case's chain (10 links of 5 mm) over 12 s: 96 mm of push for a path of 77 mm.
+void aorta_to(const Eigen::Vector3d& end_mm) {
   const fs::path data = fs::path(ENDOPROTO_SHARED_DATA) / "vmtk-aorta";
   if (!fs::exists(data / "aorta.mha")) GTEST_SKIP() << "no " << data;
-  const fs::path bin = ENDOPROTO_BIN_DIR, dir = kScratch.test_dir();
-  const Eigen::Vector3d source(-222.1, -175.9, 21.7), left_end(-210.2, -103.0, 31.7);
+  const fs::path dir = kScratch.test_dir();
   const auto d = endoproto::testing::run_program(
       "endoproto-devoxelise", (data / "aorta.mha").string() + " --iso 1050 --smooth 1 --seed=-218.85,-174.02,18.0 --mesh " +
                                   (dir / "aorta.vtp").string() + " --grid " + (dir / "aorta.nrrd").string());
   ASSERT_EQ(d.exit_code, 0) << d.err;
+  char target[96];
+  std::snprintf(target, sizeof target, "%.1f,%.1f,%.1f", end_mm.x(), end_mm.y(), end_mm.z());
   const auto c = endoproto::testing::run_program(
       "endoproto-centreline", (dir / "aorta.nrrd").string() + " --mesh " + (dir / "aorta.vtp").string() +
-                                  " --source=-222.1,-175.9,21.7 --targets=-210.2,-103.0,31.7 --out " +
+                                  " --source=-222.1,-175.9,21.7 --targets=" + target + " --out " +
                                   (dir / "ours.json").string());
   ASSERT_EQ(c.exit_code, 0) << c.err;
   const DistanceGrid grid = read_distance_grid(dir / "aorta.nrrd");
@@ -208,14 +211,9 @@ TEST(FollowOwnCentreline, AortaToTheLeftIliacEnd) {
   ASSERT_TRUE(entry.has_value());
   const Eigen::Vector3d across = entry->axis.unitOrthogonal();
   const Centreline hook = hooked(ours, ours.branches[static_cast<std::size_t>(source_branch_index(ours))]
-                                               .points.front().position_mm + 3.0 * across);
-
-  // The case's chain (10 links of 5 mm) over 12 s: 96 mm of push for a path of 77 mm. Measured:
-  // ours reached at 9.13 s, 56 mN, 0.064 mm, 3.2 mm off; VMTK's at 9.58 s, 60 mN, 0.021 mm,
-  // 3.4 mm; the hooked one reaches (49 mN, 0.058 mm) with its joints 6.8 mm off the centreline.
-  // (Before the stage entered along the axis: 5.9 N, 0.75 mm, 23 mm off, target not reached.)
-  const FollowRun a = follow_to(ours, grid, left_end, 10, 12.0), b = follow_to(vmtk, grid, left_end, 10, 12.0),
-                  h = follow_to(hook, grid, left_end, 10, 12.0);
+                                           .points.front().position_mm + 3.0 * across);
+  const FollowRun a = follow_to(ours, grid, end_mm, 10, 12.0), b = follow_to(vmtk, grid, end_mm, 10, 12.0),
+                  h = follow_to(hook, grid, end_mm, 10, 12.0);
   print("ours", a);
   print("VMTK", b);
   print("hooked ours", h);
@@ -223,3 +221,18 @@ TEST(FollowOwnCentreline, AortaToTheLeftIliacEnd) {
   EXPECT_TRUE(serves_as_the_reference(a, b));
   EXPECT_FALSE(serves_as_the_reference(h, b));
 }
+
+}  // namespace
+
+// The end at patient left (LPS x -210.2). Measured: ours reached at 9.13 s, 56 mN, 0.064 mm,
+// 3.2 mm off; VMTK's at 9.58 s, 60 mN, 0.021 mm, 3.4 mm; the hooked one reaches (49 mN,
+// 0.058 mm) with its joints 6.8 mm off the centreline.
+TEST(FollowOwnCentreline, AortaToTheLeftIliacEnd) { aorta_to(Eigen::Vector3d(-210.2, -103.0, 31.7)); }
+
+// The end at patient right (LPS x -234.4, the end of VMTK's first line). Fails: our centreline
+// runs on 4 mm past VMTK's into the fork and turns late and sharply (55 degrees within 8 mm, up
+// to 3.8 mm off VMTK's line); the chain's head takes the other iliac branch: 3.6 N, 1.25 mm,
+// 33.5 mm off the centreline, the target not reached; on VMTK's: reached at 9.43 s, 59 mN,
+// 0.030 mm. (The default 31-link design reaches it on both: 17.7 mN and 29.0 mN.) Enable once
+// the centreline's fork lies on the medial axis.
+TEST(FollowOwnCentreline, DISABLED_AortaToTheRightIliacEnd) { aorta_to(Eigen::Vector3d(-234.4, -101.3, 29.0)); }
