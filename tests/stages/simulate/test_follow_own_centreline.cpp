@@ -113,6 +113,22 @@ Centreline hooked(Centreline c, const Eigen::Vector3d& from) {
   return c;
 }
 
+// The three runs to the target: the reference's reaches it, ours serves as it, the hooked one
+// does not.
+void expect_ours_as_the_reference(const Centreline& ours, const Centreline& ref, const Centreline& hook,
+                                  const char* ref_name, const char* hook_name, const DistanceGrid& grid, const Eigen::Vector3d& target_mm,
+                                  int links, double duration_s) {
+  const FollowRun a = follow_to(ours, grid, target_mm, links, duration_s),
+                  b = follow_to(ref, grid, target_mm, links, duration_s),
+                  h = follow_to(hook, grid, target_mm, links, duration_s);
+  print("ours", a);
+  print(ref_name, b);
+  print(hook_name, h);
+  EXPECT_TRUE(b.r.reached_target);
+  EXPECT_TRUE(serves_as_the_reference(a, b));
+  EXPECT_FALSE(serves_as_the_reference(h, b));
+}
+
 }  // namespace
 
 TEST(FollowOwnCentreline, BentTubeFromAnOffAxisSource) {
@@ -171,14 +187,7 @@ TEST(FollowOwnCentreline, BentTubeFromAnOffAxisSource) {
   const double duration = 14.0;
   // 20 links (100 mm): the whole path (82 mm) is bent, and the straight introducer behind the
   // chain must not be pushed into the turn.
-  const FollowRun a = follow_to(ours, grid, target, 20, duration), b = follow_to(ref, grid, target, 20, duration),
-                  h = follow_to(hook, grid, target, 20, duration);
-  print("ours", a);
-  print("axis", b);
-  print("hooked axis", h);
-  EXPECT_TRUE(b.r.reached_target);
-  EXPECT_TRUE(serves_as_the_reference(a, b));
-  EXPECT_FALSE(serves_as_the_reference(h, b));
+  expect_ours_as_the_reference(ours, ref, hook, "axis", "hooked axis", grid, target, 20, duration);
 }
 
 namespace {
@@ -212,14 +221,7 @@ void aorta_to(const Eigen::Vector3d& end_mm) {
   const Eigen::Vector3d across = entry->axis.unitOrthogonal();
   const Centreline hook = hooked(ours, ours.branches[static_cast<std::size_t>(source_branch_index(ours))]
                                            .points.front().position_mm + 3.0 * across);
-  const FollowRun a = follow_to(ours, grid, end_mm, 10, 12.0), b = follow_to(vmtk, grid, end_mm, 10, 12.0),
-                  h = follow_to(hook, grid, end_mm, 10, 12.0);
-  print("ours", a);
-  print("VMTK", b);
-  print("hooked ours", h);
-  EXPECT_TRUE(b.r.reached_target);
-  EXPECT_TRUE(serves_as_the_reference(a, b));
-  EXPECT_FALSE(serves_as_the_reference(h, b));
+  expect_ours_as_the_reference(ours, vmtk, hook, "VMTK", "hooked ours", grid, end_mm, 10, 12.0);
 }
 
 }  // namespace
