@@ -231,10 +231,13 @@ void aorta_to(const Eigen::Vector3d& end_mm) {
 // 0.058 mm) with its joints 6.8 mm off the centreline.
 TEST(FollowOwnCentreline, AortaToTheLeftIliacEnd) { aorta_to(Eigen::Vector3d(-210.2, -103.0, 31.7)); }
 
-// The end at patient right (LPS x -234.4, the end of VMTK's first line). Fails: our centreline
-// runs on 4 mm past VMTK's into the fork and turns late and sharply (55 degrees within 8 mm, up
-// to 3.8 mm off VMTK's line); the chain's head takes the other iliac branch: 3.6 N, 1.25 mm,
-// 33.5 mm off the centreline, the target not reached; on VMTK's: reached at 9.43 s, 59 mN,
-// 0.030 mm. (The default 31-link design reaches it on both: 17.7 mN and 29.0 mN.) Enable once
-// the centreline's fork lies on the medial axis.
+// The end at patient right (LPS x -234.4, the end of VMTK's first line). Fails: the case's chain
+// takes the other iliac branch on our centreline: 3.6 N, 1.25 mm, 33.5 mm off the centreline,
+// the target not reached; on VMTK's it reaches it at 9.43 s, 59 mN, 0.030 mm. The cause is the
+// entry: over its first 16 mm (branch_start_axis's span) our line drifts 0.6 mm towards patient
+// left from the source, and its entry axis lies 2.7 degrees from VMTK's, enough to send the head
+// to the far side of the carina 45 mm in. With those 16 mm replaced by VMTK's (the rest ours,
+// fork included) follow reaches the end at 9.38 s, 47 mN, 0.029 mm. Passive on ours also takes
+// the other branch (it reaches the end on VMTK's, 6.9 mN). Enable once our centreline's entry
+// axis is the duct's.
 TEST(FollowOwnCentreline, DISABLED_AortaToTheRightIliacEnd) { aorta_to(Eigen::Vector3d(-234.4, -101.3, 29.0)); }
