@@ -1,6 +1,7 @@
 # The endoproto pipeline: every artefact of a case is a target under out/<case>/, rebuilt only
 # when an executable or script it uses, an input, or a parameter that affects it changes.
 #
+#   make -C pipeline                        all artefacts of the default case, samples/cases/helix.mk
 #   make -C pipeline CASE=s-tube            all artefacts of samples/cases/s-tube.mk
 #   make -C pipeline CASE=aorta -j2         the real MR angiogram case
 #   make -C pipeline CASE=s-tube clean
@@ -9,7 +10,7 @@
 # A case file (samples/cases/<case>.mk, or CASE_FILE=path) sets the variables documented in
 # samples/cases/README.md; any of them can also be given on the command line.
 
-CASE ?= s-tube
+CASE ?= helix
 TOP := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))/..)
 CASE_FILE ?= $(TOP)/samples/cases/$(CASE).mk
 BIN ?= $(TOP)/build/bin
