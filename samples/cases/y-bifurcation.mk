@@ -5,8 +5,12 @@ SLICE_POINTS := source;bifurcations;arc:0.75
 # 10 links of 5 mm: each 92 mm path from the source holds the chain.
 DESIGN := $(TOP)/samples/designs/short-10-links.json
 CONTROLLERS := passive follow agents
-SIM_ARGS := --duration 6 --insertion-speed 8
-ENDOSCOPE_EVERY := 50
+# A target 20 mm into the thinner (3 mm) branch. Pushed passively, the straight chain misses it
+# (closest approach 13.5 mm, 74.9 mm pushed, peak 0.61 N against the wall); follow steers it into
+# the thin branch and stops there (reached at 20.5 s, 61.4 mm in, peak 5.8 mN). A push at 3 mm/s:
+# at 8 mm/s the SMA joints (response about 0.4 s) bend too late and follow misses it as well.
+SIM_ARGS := --duration 25 --insertion-speed 3 --target=-11.7,0,19.9
+ENDOSCOPE_EVERY := 200
 # All three levels; the mechanical ones with small budgets (the optimiser's defaults, 16 x 10 and
 # 12 x 8, take minutes): a level-2 evaluation costs about 0.6 s of CPU, a level-3 one 0.2 s.
 LEVELS := 1 2 3
@@ -17,4 +21,4 @@ GA_ARGS_2 := --population 8 --generations 3 --seed 1
 GA_ARGS_3 := --population 8 --generations 3 --seed 1
 OVERVIEW := yes
 SNAPSHOTS := yes
-SNAPSHOT_TIMES := 1.5,3,4.5,6
+SNAPSHOT_TIMES := 5,10,15,20

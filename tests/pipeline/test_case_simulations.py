@@ -2,7 +2,10 @@
 """Every sample case's simulations, as the case defines them (samples/cases/CASE.mk: its duct,
 design, controllers and push), made by the pipeline up to the simulation reports:
   - every run ends without a divergence (make exits 0);
-  - the push reaches its depth: at least 95 % of speed x duration (the base ramps up in 0.05 s);
+  - the push reaches its depth: at least 95 % of speed x duration (the base ramps up in 0.05 s),
+    or, in a case with a target (--target in SIM_ARGS), the run stops at the target;
+  - in a case with a target, the follow controller reaches it (it plans along the centreline to
+    it: the Y case's target lies in the thinner branch, which a pushed passive chain misses);
   - the follow controller keeps the penetration under 0.05 mm (the specification's figure).
 The runs' figures are printed.
 
@@ -63,13 +66,17 @@ def main():
             failures.append(f"[{case}] make exited {r.returncode}: {r.stderr.strip().splitlines()[-3:]}")
             continue
         depth = flag(s["SIM_ARGS"], "--insertion-speed") * flag(s["SIM_ARGS"], "--duration")
+        has_target = any(w == "--target" or w.startswith("--target=") for w in shlex.split(s["SIM_ARGS"]))
         for c, path in zip(controllers, targets):
             rep = json.load(open(path))
             print(f"[{case} {c:<7}] reached {rep['reached_depth_mm']:.1f} mm of {depth:.1f} | contact force max "
                   f"{rep['max_contact_force_N']:.4f} N mean {rep['mean_contact_force_N']:.5f} N | penetration max "
                   f"{rep['max_penetration_mm']:.4f} mm | deviation max {rep['max_centreline_deviation_mm']:.2f} mm | "
-                  f"SMA {rep['sma_energy_J']:.3f} J")
-            if rep["reached_depth_mm"] < 0.95 * depth:
+                  f"SMA {rep['sma_energy_J']:.3f} J" +
+                  (f" | target {'reached' if rep['reached_target'] else 'missed'}" if has_target else ""))
+            if c == "follow" and has_target and not rep["reached_target"]:
+                failures.append(f"[{case} follow] missed the target (closest {rep['closest_approach_mm']:.1f} mm)")
+            if rep["reached_depth_mm"] < 0.95 * depth and not (has_target and rep["reached_target"]):
                 failures.append(f"[{case} {c}] reached {rep['reached_depth_mm']:.1f} mm, under 95 % of {depth:.1f} mm")
             if c == "follow" and not rep["max_penetration_mm"] < 0.05:
                 failures.append(f"[{case} follow] penetration {rep['max_penetration_mm']:.4f} mm, not under 0.05 mm")
