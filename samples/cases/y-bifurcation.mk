@@ -7,7 +7,8 @@ DESIGN := $(TOP)/samples/designs/short-10-links.json
 CONTROLLERS := passive follow agents
 # A target 20 mm into the thinner (3 mm) branch. Pushed passively, the straight chain misses it
 # (closest approach 13.5 mm, 74.9 mm pushed, peak 0.61 N against the wall); follow steers it into
-# the thin branch and stops there (reached at 20.5 s, 61.4 mm in, peak 5.8 mN). A push at 3 mm/s:
+# the thin branch and stops there (reached at 20.5 s, 61.4 mm in, peak 5.8 mN); the agents, which
+# steer by contact alone, miss it too (peak 1.59 N). A push at 3 mm/s:
 # at 8 mm/s the SMA joints (response about 0.4 s) bend too late and follow misses it as well.
 SIM_ARGS := --duration 25 --insertion-speed 3 --target=-11.7,0,19.9
 ENDOSCOPE_EVERY := 200
