@@ -116,8 +116,13 @@ if(ENDOPROTO_HAVE_PIPELINE)
   add_test(NAME pipeline.case_simulations COMMAND ${ENDOPROTO_PEER_PYTHON}
            ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_case_simulations.py --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
            --work ${CMAKE_BINARY_DIR}/tests/case-simulations-work --shared-data ${ENDOPROTO_SHARED_DATA_DIR}
-           aorta s-tube y-bifurcation)
+           aorta helix s-tube y-bifurcation)
   set_tests_properties(pipeline.case_simulations PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+  # scripts/reproduce-paper on its reduced budget: the page's table, a verdict per row, incremental.
+  add_test(NAME pipeline.reproduce_paper COMMAND ${ENDOPROTO_PEER_PYTHON}
+           ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_reproduce_paper.py --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
+           --work ${CMAKE_BINARY_DIR}/tests/reproduce-paper-work)
+  set_tests_properties(pipeline.reproduce_paper PROPERTIES TIMEOUT 300)
   # Cohorts (scripts/cohort): three tiny cases through local make, then the same cohort as a Slurm
   # job array on a one-node cluster the test starts itself (skipped when not root or without Slurm).
   set(cohort_work ${CMAKE_BINARY_DIR}/tests/cohort-work)
