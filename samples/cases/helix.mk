@@ -15,7 +15,11 @@ SIM_ARGS := --duration 16 --insertion-speed 10
 ENDOSCOPE_EVERY := 100
 LEVELS := 1 2 3
 # The inspection target: the duct axis 60 mm from the source, half a turn in, so that the
-# mechanical levels' runs stay short.
+# mechanical levels' runs stay short (the whole case: 77 s on two cores, under load). The
+# optimiser scores the head's way to this target only, while the chain's base is still outside the
+# duct: its best design (14 links, 14 and 16 mm ones at the base), pushed the whole 160 mm in
+# sim/optimised, jams when those long links enter the first turn (stalled at 116 mm, peak 4.2 N).
+# A target 130 mm in frees it (no stall, peak 1.5 N) but takes the case to 3 minutes.
 OPT_TARGET := --target=-3.4,19.7,-27.8
 GA_ARGS := --population 16 --generations 8 --seed 1
 GA_ARGS_2 := --population 8 --generations 3 --seed 1
