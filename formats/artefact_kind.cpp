@@ -44,7 +44,7 @@ ArtefactKind detect_artefact_kind(const std::filesystem::path& path, bool for_wr
   if (ext == ".mha" || ext == ".mhd" || ext == ".nii" || ext == ".nii.gz" || ext == ".nrrd" ||
       ext == ".nhdr")
     return ArtefactKind::Volume;
-  if (ext == ".stl" || ext == ".ply" || ext == ".obj") return ArtefactKind::Mesh;
+  if (ext == ".stl" || ext == ".ply" || ext == ".obj" || ext == ".vtk") return ArtefactKind::Mesh;
   if (ext == ".csv" || ext == ".mrk.json") return ArtefactKind::Centreline;
   if (for_writing) return ext == ".json" ? ArtefactKind::Centreline : ArtefactKind::Unknown;
   if (ext == ".json") {

@@ -19,6 +19,9 @@ void validate_mesh(const SurfaceMesh& m, std::string_view where) {
   if (!m.face_labels.empty() && m.face_labels.size() != m.faces.size())
     fail(where, "face labels", std::to_string(m.face_labels.size()) + " labels for " +
                                    std::to_string(m.faces.size()) + " faces");
+  if (!m.face_groups.empty() && m.face_groups.size() != m.faces.size())
+    fail(where, "face groups", std::to_string(m.face_groups.size()) + " ids for " +
+                                   std::to_string(m.faces.size()) + " faces");
   if (!m.vertex_normals.empty() && m.vertex_normals.size() != m.vertices.size())
     fail(where, "normals", std::to_string(m.vertex_normals.size()) + " normals for " +
                                std::to_string(m.vertices.size()) + " vertices");

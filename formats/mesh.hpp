@@ -17,6 +17,11 @@ struct SurfaceMesh {
   // scanned volume (used to find duct openings). Written to/read from .vtp cell data "FaceLabel"
   // and .ply face property "label"; other formats drop it.
   std::vector<std::int32_t> face_labels;
+  // Optional, empty or one per face: the source model's own face ids (SimVascular's
+  // "ModelFaceID", VMTK's "CellEntityIds" cell data of .vtp and legacy .vtk files): the wall and
+  // each cap have their own id. Read only: consumers turn them into face_labels, writers of
+  // other formats than .vtk drop them.
+  std::vector<std::int32_t> face_groups;
   // Optional, empty or one per vertex: unit normals (LPS).
   std::vector<Eigen::Vector3d> vertex_normals;
 

@@ -24,12 +24,14 @@ TaggedMesh read_stl(const std::filesystem::path& path, const ReadLimits& limits)
 TaggedMesh read_ply(const std::filesystem::path& path, const ReadLimits& limits);
 TaggedMesh read_obj(const std::filesystem::path& path, const ReadLimits& limits);
 TaggedMesh read_vtp_mesh(const std::filesystem::path& path, const ReadLimits& limits);
+TaggedMesh read_vtk_legacy(const std::filesystem::path& path, const ReadLimits& limits);
 
 // `mesh` is already in `frame`; the writers record `frame` as the file's tag.
 void write_stl(const std::filesystem::path& path, const SurfaceMesh& mesh, Frame frame, bool binary);
 void write_ply(const std::filesystem::path& path, const SurfaceMesh& mesh, Frame frame, bool binary);
 void write_obj(const std::filesystem::path& path, const SurfaceMesh& mesh, Frame frame);
 void write_vtp_mesh(const std::filesystem::path& path, const SurfaceMesh& mesh, Frame frame, bool binary);
+void write_vtk_legacy(const std::filesystem::path& path, const SurfaceMesh& mesh, Frame frame, bool binary);
 
 // The Slicer-style tag "SPACE=RAS" / "SPACE=LPS" anywhere in `text` (case of the frame name
 // ignored); nullopt when there is none.

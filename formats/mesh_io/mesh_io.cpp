@@ -27,7 +27,7 @@ std::optional<Frame> find_space_tag(std::string_view text) {
 
 namespace {
 
-enum class MeshFormat { Stl, Ply, Obj, Vtp, Unknown };
+enum class MeshFormat { Stl, Ply, Obj, Vtp, Vtk, Unknown };
 
 MeshFormat format_of(const std::filesystem::path& path) {
   const std::string ext = file_extension(path);
@@ -35,13 +35,14 @@ MeshFormat format_of(const std::filesystem::path& path) {
   if (ext == ".ply") return MeshFormat::Ply;
   if (ext == ".obj") return MeshFormat::Obj;
   if (ext == ".vtp") return MeshFormat::Vtp;
+  if (ext == ".vtk") return MeshFormat::Vtk;
   return MeshFormat::Unknown;
 }
 
 [[noreturn]] void unknown_extension(const std::filesystem::path& path) {
   std::string what = "\"";
   what += file_extension(path);
-  what += "\" is not a mesh format (.stl .ply .obj .vtp)";
+  what += "\" is not a mesh format (.stl .ply .obj .vtp .vtk)";
   fail(path.string(), "extension", what);
 }
 
@@ -54,6 +55,7 @@ SurfaceMesh read_mesh(const std::filesystem::path& path, const MeshReadOptions& 
     case MeshFormat::Ply: t = mesh_formats::read_ply(path, options.limits); break;
     case MeshFormat::Obj: t = mesh_formats::read_obj(path, options.limits); break;
     case MeshFormat::Vtp: t = mesh_formats::read_vtp_mesh(path, options.limits); break;
+    case MeshFormat::Vtk: t = mesh_formats::read_vtk_legacy(path, options.limits); break;
     case MeshFormat::Unknown: unknown_extension(path);
   }
   const Frame frame = t.tag.value_or(options.file_frame);
@@ -73,6 +75,7 @@ void write_mesh(const std::filesystem::path& path, const SurfaceMesh& mesh, cons
     case MeshFormat::Ply: mesh_formats::write_ply(path, out, options.file_frame, options.binary); break;
     case MeshFormat::Obj: mesh_formats::write_obj(path, out, options.file_frame); break;
     case MeshFormat::Vtp: mesh_formats::write_vtp_mesh(path, out, options.file_frame, options.binary); break;
+    case MeshFormat::Vtk: mesh_formats::write_vtk_legacy(path, out, options.file_frame, options.binary); break;
     case MeshFormat::Unknown: break;
   }
 }

@@ -28,22 +28,31 @@ TaggedMesh read_vtp_mesh(const std::filesystem::path& path, const ReadLimits& li
       fail(where, "CellData FaceLabel", std::to_string(it->second.components) + " components, expected 1");
     labels = &it->second;
   }
+  // The source model's face ids, VMTK's or SimVascular's name.
+  const vtk::DataArray* groups = nullptr;
+  std::string groups_name;
+  for (const char* name : {"CellEntityIds", "ModelFaceID"})
+    if (const auto it = pd.cell_data.find(name); !groups && it != pd.cell_data.end() && it->second.components == 1) {
+      groups = &it->second;
+      groups_name = std::string("CellData ") + name;
+    }
   for (std::size_t i = 0; i < pd.polys.size(); ++i) {
     const auto& cell = pd.polys[i];
     if (cell.size() < 3) fail(where, "Polys", "cell " + std::to_string(i) + " has " + std::to_string(cell.size()) + " points");
-    std::int32_t label = 0;
-    if (labels) {
-      const double v = labels->values[pd.lines.size() + i];
+    auto int32_of = [&](const vtk::DataArray& a, const std::string& field) {
+      const double v = a.values[pd.lines.size() + i];
       if (!(v >= std::numeric_limits<std::int32_t>::min() && v <= std::numeric_limits<std::int32_t>::max()) ||
           v != std::floor(v))
-        fail(where, "CellData FaceLabel", "value " + std::to_string(v) + " of cell " + std::to_string(i) +
-                                              " is not an Int32");
-      label = static_cast<std::int32_t>(v);
-    }
+        fail(where, field, "value " + std::to_string(v) + " of cell " + std::to_string(i) + " is not an Int32");
+      return static_cast<std::int32_t>(v);
+    };
+    const std::int32_t label = labels ? int32_of(*labels, "CellData FaceLabel") : 0;
+    const std::int32_t group = groups ? int32_of(*groups, groups_name) : 0;
     for (std::size_t k = 1; k + 1 < cell.size(); ++k) {
       t.mesh.faces.push_back({static_cast<std::int32_t>(cell[0]), static_cast<std::int32_t>(cell[k]),
                               static_cast<std::int32_t>(cell[k + 1])});
       if (labels) t.mesh.face_labels.push_back(label);
+      if (groups) t.mesh.face_groups.push_back(group);
     }
   }
   const std::string normals_name = pd.point_normals.empty() ? "Normals" : pd.point_normals;

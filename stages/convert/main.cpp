@@ -7,7 +7,7 @@
 int main(int argc, char** argv) {
   CLI::App app{
       "Convert a volume (.mha .mhd .nrrd .nhdr .nii .nii.gz, slice folder or glob, DICOM folder), "
-      "mesh (.vtp .stl .ply .obj) or centreline (.vtp .csv .json .mrk.json) to another "
+      "mesh (.vtp .stl .ply .obj .vtk) or centreline (.vtp .csv .json .mrk.json) to another "
       "encoding, chosen by the output extension. Points are LPS mm inside endoproto.",
       "endoproto-convert"};
   endoproto::cli::CommonFlags common;

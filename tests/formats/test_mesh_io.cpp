@@ -1,4 +1,4 @@
-// SurfaceMesh files (formats/mesh_io/mesh_io.hpp): STL, PLY, OBJ, VTP.
+// SurfaceMesh files (formats/mesh_io/mesh_io.hpp): STL, PLY, OBJ, VTP, legacy VTK.
 // Truths: the real VMTK surfaces (counts from the data README; topology of a closed and of a
 // three-times-opened tube), an analytic icosphere written and read back through every format,
 // and hand-made small files whose triangles are known.
@@ -239,7 +239,8 @@ TEST(MeshIoRoundTrip, ExactFormatsKeepEverythingTheyCanHold) {
     bool binary, labels, normals;
   };
   for (const Case& c : {Case{"a.ply", true, true, true}, Case{"b.ply", false, true, true}, Case{"c.vtp", true, true, true},
-                        Case{"d.vtp", false, true, true}, Case{"e.obj", false, false, true}}) {
+                        Case{"d.vtp", false, true, true}, Case{"e.obj", false, false, true},
+                        Case{"f.vtk", true, true, true}, Case{"g.vtk", false, true, true}}) {
     SCOPED_TRACE(c.name);
     MeshWriteOptions o;
     o.binary = c.binary;
@@ -485,4 +486,77 @@ TEST(MeshIoMalformed, VtpAndDispatch) {
   EXPECT_FALSE(fs::exists(scratch("bad.ply")));
   EXPECT_TRUE(is_mesh_path("a/b.STL"));
   EXPECT_FALSE(is_mesh_path("a/b.mha"));
+}
+
+TEST(MeshIoReal, AvfLegacyVtkStripsGiveTheReadmeTriangleCount) {
+  const fs::path p = fs::path(ENDOPROTO_SHARED_DATA) / "fnndsc-avf-mr" / "avf.vtk";
+  if (!fs::exists(p)) {
+    if (std::getenv("CI")) ADD_FAILURE() << "real data missing under CI: " << p;
+    GTEST_SKIP();
+  }
+  MeshReadOptions o;
+  o.file_frame = Frame::RAS;
+  const SurfaceMesh m = read_mesh(p, o);
+  EXPECT_EQ(m.vertices.size(), 4754u);  // POINTS 4754
+  EXPECT_EQ(m.faces.size(), 9314u);     // the data README: 9,314 triangles from 1,900 strips
+  EXPECT_EQ(m.vertex_normals.size(), 4754u);
+  // The first point, -11.192 -33.3454 -9.91477 in RAS, is LPS (11.192, 33.3454, -9.91477).
+  EXPECT_NEAR(m.vertices[0].x(), 11.192, 1e-5);
+  EXPECT_NEAR(m.vertices[0].y(), 33.3454, 1e-5);
+  EXPECT_NEAR(m.vertices[0].z(), -9.91477, 1e-5);
+}
+
+TEST(MeshIoParse, LegacyVtkStripsPolygonsCellLabelsAndVersion5Offsets) {
+  // Version 3: a quad (fan: 2 triangles), then a strip of 4 points (2 triangles, the second
+  // reversed to keep the orientation); cells are numbered verts, lines, polys, strips.
+  const std::string v3 =
+      "# vtk DataFile Version 3.0\ntitle SPACE=LPS\nASCII\nDATASET POLYDATA\nPOINTS 6 float\n"
+      "0 0 0 1 0 0 1 1 0 0 1 0 2 0 0 2 1 0\nVERTICES 1 2\n1 5\nTRIANGLE_STRIPS 1 5\n4 1 4 2 5\n"
+      "POLYGONS 1 5\n4 0 1 2 3\nCELL_DATA 3\nSCALARS ModelFaceID int\nLOOKUP_TABLE default\n7 1 2\n"
+      "FIELD FieldData 1\nFaceLabel 1 3 int\n0 0 1\nPOINT_DATA 6\nNORMALS Normals float\n"
+      "0 0 1 0 0 1 0 0 1 0 0 1 0 0 1 0 0 1\n";
+  const SurfaceMesh m = read_mesh(write_text("v3.vtk", v3));
+  ASSERT_EQ(m.faces.size(), 4u);
+  EXPECT_EQ(m.faces[0], (std::array<std::int32_t, 3>{0, 1, 2}));
+  EXPECT_EQ(m.faces[1], (std::array<std::int32_t, 3>{0, 2, 3}));
+  EXPECT_EQ(m.faces[2], (std::array<std::int32_t, 3>{1, 4, 2}));
+  EXPECT_EQ(m.faces[3], (std::array<std::int32_t, 3>{2, 4, 5}));
+  EXPECT_EQ(m.face_groups, (std::vector<std::int32_t>{1, 1, 2, 2}));
+  EXPECT_EQ(m.face_labels, (std::vector<std::int32_t>{0, 0, 1, 1}));
+  EXPECT_EQ(m.vertex_normals.size(), 6u);
+  // Version 5.1 (VTK 9's default): OFFSETS and CONNECTIVITY, METADATA blocks read over.
+  const std::string v5 =
+      "# vtk DataFile Version 5.1\nvtk output\nASCII\nDATASET POLYDATA\nPOINTS 4 float\n"
+      "0 0 0 1 0 0 1 1 0 0 1 0\nMETADATA\nINFORMATION 0\n\nPOLYGONS 3 6\nOFFSETS vtktypeint64\n0 3 6\n"
+      "CONNECTIVITY vtktypeint64\n0 1 2 0 2 3\n";
+  const SurfaceMesh m5 = read_mesh(write_text("v5.vtk", v5), MeshReadOptions{Frame::RAS});
+  ASSERT_EQ(m5.faces.size(), 2u);
+  EXPECT_EQ(m5.faces[1], (std::array<std::int32_t, 3>{0, 2, 3}));
+  EXPECT_EQ(m5.vertices[1], Eigen::Vector3d(-1, 0, 0));  // untagged, read as RAS
+}
+
+TEST(MeshIoMalformed, LegacyVtk) {
+  const std::string head = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\n";
+  expect_error(write_text("nomagic.vtk", "hello\n"), "header");
+  expect_error(write_text("grid.vtk", "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\n"), "DATASET",
+               "not POLYDATA");
+  expect_error(write_text("format.vtk", "# vtk DataFile Version 3.0\nt\nUTF8\nDATASET POLYDATA\n"), "format");
+  // Counts far beyond what the file holds are refused before any allocation.
+  expect_error(write_text("huge.vtk", head + "POINTS 200000000 float\n0 0 0\n"), "POINTS", "do not fit");
+  expect_error(write_text("hugecells.vtk", head + "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 99999999\n3 0 1 2\n"),
+               "POLYGONS", "do not fit");
+  expect_error(write_text("index.vtk", head + "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 7\n"), "POLYGONS",
+               "point index 7");
+  expect_error(write_text("cellsize.vtk", head + "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n5 0 1 2\n"),
+               "POLYGONS", "beyond the declared size");
+  expect_error(write_text("text.vtk", head + "POINTS 3 float\n0 0 0 1 0 x 0 1 0\n"), "POINTS", "\"x\"");
+  expect_error(write_text("keyword.vtk", head + "POINTS 1 float\n0 0 0\nBOGUS 3\n"), "BOGUS", "unknown keyword");
+  expect_error(write_text("type.vtk", head + "POINTS 1 quaternion\n0 0 0\n"), "POINTS", "unsupported data type");
+  expect_error(write_text("celldata.vtk", head + "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 2\n"
+                                                "CELL_DATA 2\nSCALARS FaceLabel int\nLOOKUP_TABLE default\n0 1\n"),
+               "CELL_DATA", "2 tuples for 1 cells");
+  // Binary data cut short.
+  std::string bin = "# vtk DataFile Version 3.0\nt\nBINARY\nDATASET POLYDATA\nPOINTS 3 float\n";
+  bin += std::string(20, '\0');
+  expect_error(write_text("short.vtk", bin), "POINTS", "do not fit");
 }

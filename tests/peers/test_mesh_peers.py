@@ -2,13 +2,14 @@
 """Peer test of endoproto's mesh files against VTK 9.1's own readers and writers.
 
 Truth: the real VMTK surface aorta-surface.vtp (RAS, float32 points) as VTK reads it.
-1. Our writers: endoproto-convert turns it into .vtp/.stl/.ply/.obj; vtkXMLPolyDataReader,
-   vtkSTLReader, vtkPLYReader and vtkOBJReader must find the same points (nearest-neighbour
+1. Our writers: endoproto-convert turns it into .vtp/.stl/.ply/.obj/.vtk; vtkXMLPolyDataReader,
+   vtkSTLReader, vtkPLYReader, vtkOBJReader and vtkPolyDataReader must find the same points (nearest-neighbour
    distance 0 up to 1e-6 mm for the double formats, 1e-4 mm for float32 STL) and the same
    oriented triangles. Written in LPS (the default --frame), the points are the original's with
    x and y negated, and the .vtp says so in its FieldData string array SPACE.
 2. Our readers: VTK writes the surface in each of its XML encodings (ascii, base64, appended raw
-   and base64, zlib or not, big endian, UInt64 headers) and as STL/PLY/OBJ; endoproto-convert
+   and base64, zlib or not, big endian, UInt64 headers), as STL/PLY/OBJ and as legacy VTK (file
+   versions 4.2 and 5.1, ascii and binary, polygons and triangle strips); endoproto-convert
    reads each back into a .vtp that must again equal the original.
 
 Usage: test_mesh_peers.py --bin BUILD/bin --data SHARED_DATA --work SCRATCH_DIR
@@ -35,7 +36,7 @@ def check(ok, what):
 def read(path):
     ext = os.path.splitext(path)[1].lower()
     reader = {".vtp": vtk.vtkXMLPolyDataReader, ".stl": vtk.vtkSTLReader,
-              ".ply": vtk.vtkPLYReader, ".obj": vtk.vtkOBJReader}[ext]()
+              ".ply": vtk.vtkPLYReader, ".obj": vtk.vtkOBJReader, ".vtk": vtk.vtkPolyDataReader}[ext]()
     reader.SetFileName(path)
     reader.Update()
     return reader.GetOutput()
@@ -135,7 +136,7 @@ def main():
           "VTK reads the original: 6468 points, 12932 triangles")
 
     # 1. Our writers, read by VTK.
-    for ext, tol in ((".vtp", 1e-6), (".stl", 1e-4), (".ply", 1e-6), (".obj", 1e-6)):
+    for ext, tol in ((".vtp", 1e-6), (".stl", 1e-4), (".ply", 1e-6), (".obj", 1e-6), (".vtk", 1e-6)):
         out = work("ras" + ext)
         if convert(tool, source, out, "--input-frame", "ras", "--frame", "ras"):
             compare("ours" + ext + " (RAS)", original, read(out), tol)
@@ -189,10 +190,27 @@ def main():
             w.SetFileTypeToBinary() if binary else w.SetFileTypeToASCII()
         w.Write()
         variants.append((work("vtk" + ext), 1e-4))
+    # Legacy VTK: its 4.2 and 5.1 file versions, ascii and binary; and as triangle strips.
+    stripper = vtk.vtkStripper()
+    stripper.SetInputData(triangulated.GetOutput())
+    stripper.Update()
+    for name, data, version, binary in (("42-ascii", original, 42, False), ("42-binary", original, 42, True),
+                                        ("51-ascii", original, 51, False), ("51-binary", original, 51, True),
+                                        ("strips-51-binary", stripper.GetOutput(), 51, True)):
+        w = vtk.vtkPolyDataWriter()
+        w.SetInputData(data)
+        w.SetFileName(work("vtk-legacy-" + name + ".vtk"))
+        w.SetFileVersion(version)
+        w.SetFileTypeToBinary() if binary else w.SetFileTypeToASCII()
+        w.Write()
+        # VTK reads ascii points into float32: 1.5e-5 mm apart at 150 mm.
+        variants.append((work("vtk-legacy-" + name + ".vtk"), 1e-4 if not binary else 1e-6))
     for path, tol in variants:
         out = os.path.splitext(path)[0] + "-ours.vtp"
+        # VTK's ascii legacy writer rounds to 6 digits: there the truth is VTK's reading of it.
+        ref = read(path) if "legacy" in path and "ascii" in path else original
         if convert(tool, path, out, "--input-frame", "ras", "--frame", "ras"):
-            compare(os.path.basename(path) + " read by us", original, read(out), tol)
+            compare(os.path.basename(path) + " read by us", ref, read(out), tol)
 
     print(f"{len(FAILURES)} failure(s)")
     return 1 if FAILURES else 0
