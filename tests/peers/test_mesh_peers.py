@@ -81,12 +81,15 @@ def canonical(tris):
     return out[np.lexsort(out.T[::-1])]
 
 
-def compare(name, ref_pd, ours_pd, tol, flip=False):
+def compare(name, ref_pd, ours_pd, tol, flip=False, same_order=False):
     ref = points(ref_pd)
     if flip:
         ref = ref * np.array([-1.0, -1.0, 1.0])
     got = points(ours_pd)
     idx, dist = nearest(ref, got)
+    if same_order and len(got) == len(ref):
+        # Points that rounding made coincide would match either copy: keep the file's order.
+        idx, dist = np.arange(len(got)), np.linalg.norm(got - ref, axis=1)
     back_idx, back_dist = nearest(got, ref)
     check(dist.max() <= tol and back_dist.max() <= tol,
           f"{name}: point sets agree (max distance {max(dist.max(), back_dist.max()):.3g} mm, tolerance {tol:g})")
@@ -210,7 +213,7 @@ def main():
         # VTK's ascii legacy writer rounds to 6 digits: there the truth is VTK's reading of it.
         ref = read(path) if "legacy" in path and "ascii" in path else original
         if convert(tool, path, out, "--input-frame", "ras", "--frame", "ras"):
-            compare(os.path.basename(path) + " read by us", ref, read(out), tol)
+            compare(os.path.basename(path) + " read by us", ref, read(out), tol, same_order=ref is not original)
 
     print(f"{len(FAILURES)} failure(s)")
     return 1 if FAILURES else 0
