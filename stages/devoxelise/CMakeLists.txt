@@ -14,13 +14,15 @@ add_library(endoproto_devoxelise STATIC
   signed_distance.cpp
   narrow_band.cpp
   devoxelise.cpp
+  winding_number.cpp
+  surface_distance.cpp
   $<TARGET_OBJECTS:endoproto_devoxelise_cgal>)
 target_include_directories(endoproto_devoxelise PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_devoxelise
   PUBLIC endoproto_formats Threads::Threads
   PRIVATE embree $<LINK_ONLY:CGAL::CGAL>)
 
-add_executable(endoproto-devoxelise main.cpp)
+add_executable(endoproto-devoxelise main.cpp model_input.cpp)
 target_link_libraries(endoproto-devoxelise PRIVATE endoproto_large_pages endoproto_devoxelise endoproto_cli CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 

@@ -22,6 +22,7 @@
 #include "stages/common/cli_main.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
+#include "stages/devoxelise/model_input.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -83,20 +84,7 @@ nlohmann::json report_json(const DevoxeliseReport& r, const std::string& input, 
                  {"lumen", r.counts.kept_voxels},
                  {"seed_voxel", r.counts.seed_voxel[0] >= 0 ? arr3(r.counts.seed_voxel) : json(nullptr)}};
   j["lumen_volume_mm3"] = r.lumen_volume_mm3;
-  const MeshMeasures& m = r.mesh;
-  j["mesh"] = {{"vertices", m.vertices},
-               {"faces", m.faces},
-               {"area_mm2", m.area_mm2},
-               {"enclosed_volume_mm3", m.enclosed_volume_mm3},
-               {"boundary_edges", m.boundary_edges},
-               {"nonmanifold_edges", m.nonmanifold_edges},
-               {"nonmanifold_vertices", m.nonmanifold_vertices},
-               {"misoriented_edges", m.misoriented_edges},
-               {"degenerate_faces", m.degenerate_faces},
-               {"euler_characteristic", m.euler_characteristic},
-               {"components", m.components},
-               {"genus", m.genus()},
-               {"cap_faces", m.cap_faces}};
+  j["mesh"] = mesh_measures_json(r.mesh);
   j["grid"] = {{"size", arr3(r.grid.size)},
                {"spacing_mm", vec(r.grid.spacing_mm)},
                {"origin_mm", vec(r.grid.origin_mm)},
@@ -137,9 +125,17 @@ int main(int argc, char** argv) {
   bool otsu = false, cleanup = false, compress = false;
   int threads = 0;
   app.add_option("input", input,
-                 "Volume to read: .mha .mhd .nrrd .nhdr .nii .nii.gz, a DICOM folder, or a folder or glob of slices")
+                 "Volume to read: .mha .mhd .nrrd .nhdr .nii .nii.gz, a DICOM folder, or a folder or glob of slices; "
+                 "or a surface model of the lumen: .vtp .stl .ply .obj .vtk (needs --grid-spacing)")
       ->required();
-  app.add_option("--mesh", mesh_path, "Output surface mesh (.vtp .stl .ply .obj)")->required();
+  std::string input_frame = "lps", input_unit = "mm";
+  app.add_option("--input-frame", input_frame, "Surface model: frame of its coordinates when the file carries no tag")
+      ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
+      ->capture_default_str();
+  app.add_option("--input-unit", input_unit, "Surface model: unit of its coordinates (SimVascular: cm)")
+      ->check(CLI::IsMember({"mm", "cm", "m"}))
+      ->capture_default_str();
+  app.add_option("--mesh", mesh_path, "Output surface mesh (.vtp .stl .ply .obj .vtk)")->required();
   app.add_option("--grid", grid_path, "Output signed-distance grid, float32 mm (.nrrd .mha)")->required();
   auto* iso_opt = app.add_option("--iso", iso, "Intensity of the wall (default: Otsu's threshold)");
   auto* otsu_opt = app.add_flag("--otsu", otsu, "Threshold by Otsu's method (the default)");
@@ -152,7 +148,7 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed_text, "X,Y,Z in mm (LPS): keep the component holding this point (default: the largest)");
   app.add_option("--mask", mask_path, "Output lumen mask, uint8 0/1 on the scan grid (.nrrd .mha .nii .nii.gz)");
   app.add_option("--smooth", smooth, "Gaussian pre-smoothing sigma, mm (0 = none)")->capture_default_str();
-  app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing)");
+  app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing; required for a surface model)");
   app.add_option("--band", band, "Half-width of the exact narrow band, mm (default: 3 grid voxels, at least half a voxel's diagonal)");
   app.add_option("--report", report_path, "Output JSON report: inputs, parameters, counts, mesh stats, timings");
   app.add_option("--threads", threads, "Threads (0 = all cores)")->capture_default_str();
@@ -170,7 +166,7 @@ int main(int argc, char** argv) {
   AtomicFileSet files;
   cli::StepProgress printer("devoxelise", common);
   try {
-    require_extension(mesh_path, "--mesh", {".vtp", ".stl", ".ply", ".obj"});
+    require_extension(mesh_path, "--mesh", {".vtp", ".stl", ".ply", ".obj", ".vtk"});
     require_extension(grid_path, "--grid", {".nrrd", ".mha"});
     if (!mask_path.empty()) require_extension(mask_path, "--mask", {".nrrd", ".mha", ".nii", ".nii.gz"});
     if (!report_path.empty()) require_extension(report_path, "--report", {".json"});
@@ -183,6 +179,22 @@ int main(int argc, char** argv) {
         if (norm == fs::absolute(input).lexically_normal()) fail(p, "outputs", "an output would overwrite the input");
       }
     }
+
+    if (is_mesh_path(input)) {
+      if (iso_opt->count() || otsu || app.count("--inside") || !seed_text.empty() || app.count("--smooth") ||
+          cleanup || remesh > 0.0 || !slice_spacing_text.empty())
+        throw cli::UsageError("--iso, --otsu, --inside, --seed, --smooth, --cleanup, --remesh and --slice-spacing "
+                              "apply to a scan, not to a surface model");
+      if (app.count("--grid-spacing") == 0) throw cli::UsageError("--grid-spacing: required for a surface model");
+      ModelRun run{input, mesh_path, grid_path, mask_path, report_path, *parse_frame(input_frame), *parse_frame(frame),
+                   input_unit, compress, {}};
+      run.params.grid_spacing_mm = grid_spacing;
+      if (app.count("--band") > 0) run.params.band_mm = band;
+      run.params.threads = threads;
+      return devoxelise_model(run, files, printer);
+    }
+    if (app.count("--input-frame") || app.count("--input-unit"))
+      throw cli::UsageError("--input-frame and --input-unit apply to a surface model, not to a scan");
 
     DevoxeliseParams params;
     if (iso_opt->count() > 0) params.iso = iso;

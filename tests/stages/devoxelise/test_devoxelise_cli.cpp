@@ -160,3 +160,92 @@ TEST_F(DevoxeliseCli, BadInputFailsWithOneLineAndNoOutput) {
                            (dir_ / "o.nrrd").string() + " --mask " + (dir_ / "no" / "such" / "m.nrrd").string(),
                        "m.nrrd", "", inputs);
 }
+
+namespace {
+
+// A closed model: a 16 x 8 latitude-longitude sphere of radius r about c (mm),
+// counter-clockwise from outside.
+SurfaceMesh uv_sphere(const Vector3d& c, double r) {
+  SurfaceMesh m;
+  const int S = 16, R = 8;
+  m.vertices.push_back(c + Vector3d(0, 0, r));
+  for (int k = 1; k < R; ++k)
+    for (int s = 0; s < S; ++s) {
+      const double th = M_PI * k / R, ph = 2 * M_PI * s / S;
+      m.vertices.push_back(c + r * Vector3d(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)));
+    }
+  m.vertices.push_back(c - Vector3d(0, 0, r));
+  const int south = static_cast<int>(m.vertices.size()) - 1;
+  for (int s = 0; s < S; ++s) {
+    m.faces.push_back({0, 1 + s, 1 + (s + 1) % S});
+    m.faces.push_back({south, 1 + (R - 2) * S + (s + 1) % S, 1 + (R - 2) * S + s});
+  }
+  for (int k = 0; k < R - 2; ++k)
+    for (int s = 0; s < S; ++s) {
+      const int a = 1 + k * S + s, b = 1 + k * S + (s + 1) % S;
+      m.faces.push_back({a, a + S, b});
+      m.faces.push_back({b, a + S, b + S});
+    }
+  return m;
+}
+
+}  // namespace
+
+TEST_F(DevoxeliseCli, SurfaceModelInRasCentimetresGivesItsLpsGrid) {
+  // A sphere of 0.5 cm about (1, 2, 3) cm RAS: in LPS mm, radius 5 about (-10, -20, 30).
+  SurfaceMesh m = uv_sphere(Vector3d(1, 2, 3), 0.5);
+  const fs::path model = dir_ / "sphere.vtk";
+  write_mesh(model, m);  // written untagged below: strip the tag the writer records
+  {
+    std::ifstream in(model, std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(in)), {});
+    text.replace(text.find("endoproto SPACE=LPS"), 19, "a model in cm, RAS");
+    std::ofstream(model, std::ios::binary) << text;
+  }
+  const RunResult r = run(model.string() + " --input-frame ras --input-unit cm --grid-spacing 0.5 --mesh " +
+                          (dir_ / "m.vtp").string() + " --grid " + (dir_ / "g.nrrd").string() + " --mask " +
+                          (dir_ / "k.nrrd").string() + " --report " + (dir_ / "r.json").string() + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const DistanceGrid g = read_distance_grid(dir_ / "g.nrrd");
+  // The polyhedron's inscribed radius is within 5 (1 - cos(pi / 8)) = 0.38 mm of 5.
+  EXPECT_NEAR(g.distance(Vector3d(-10, -20, 30)), -5.0, 0.4);
+  EXPECT_GT(g.distance(Vector3d(10, 20, 30)), 0.0);
+  const SurfaceMesh out = read_mesh(dir_ / "m.vtp");
+  EXPECT_NEAR(out.vertices[0].x(), -10.0, 1e-9);
+  EXPECT_NEAR(out.vertices[0].z(), 35.0, 1e-9);
+  std::ifstream rj(dir_ / "r.json");
+  const auto j = nlohmann::json::parse(rj);
+  EXPECT_EQ(j["input"]["kind"], "surface model");
+  EXPECT_EQ(j["input"]["unit"], "cm");
+  EXPECT_TRUE(fs::exists(dir_ / "k.nrrd"));
+}
+
+TEST_F(DevoxeliseCli, SurfaceModelThatEnclosesNothingOrWithScanFlagsIsRefused) {
+  // An open square sheet of 10 x 10 mm: its flat rim is capped by a cap on the sheet itself, and
+  // the two enclose nothing.
+  SurfaceMesh sheet;
+  for (int j = 0; j <= 10; ++j)
+    for (int i = 0; i <= 10; ++i) sheet.vertices.push_back({double(i), double(j), 0.0});
+  for (int j = 0; j < 10; ++j)
+    for (int i = 0; i < 10; ++i) {
+      const int a = j * 11 + i;
+      sheet.faces.push_back({a, a + 1, a + 12});
+      sheet.faces.push_back({a, a + 12, a + 11});
+    }
+  const fs::path model = dir_ / "sheet.stl";
+  write_mesh(model, sheet);
+  const std::string outs = " --mesh " + (dir_ / "m.vtp").string() + " --grid " + (dir_ / "g.nrrd").string() +
+                           " --report " + (dir_ / "r.json").string();
+  expect_clean_failure(model.string() + " --grid-spacing 0.5" + outs, "sheet.stl", "winding number", {"sheet.stl"});
+  const fs::path ball = dir_ / "ball.ply";
+  write_mesh(ball, uv_sphere(Vector3d(0, 0, 0), 5.0));
+  for (const std::string& flags : {std::string(" --grid-spacing 0.5 --iso 3"), std::string(" --grid-spacing 0.5 --seed 0,0,0"),
+                                   std::string("")}) {
+    const RunResult r = run(ball.string() + flags + outs);
+    EXPECT_EQ(r.exit_code, 2) << flags << ": " << r.err;
+  }
+  const fs::path scan = write_sphere("scan.nrrd");
+  const RunResult r = run(scan.string() + " --input-unit cm" + outs);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_TRUE(leftovers({"sheet.stl", "ball.ply", "scan.nrrd"}).empty());
+}
