@@ -87,7 +87,10 @@ MESH := $(OUT)/mesh.vtp
 GRID := $(OUT)/grid.nrrd
 CL := $(OUT)/centreline.vtp
 PICS := $(OUT)/pictures
-ALL := $(VOLUME) $(OUT)/volume.nrrd $(OUT)/volume.nii.gz
+# The scan, converted (every case kind but a surface model without a scan has one).
+HAVE_VOLUME := yes
+DEVOXELISE_INPUT := $(VOLUME)
+ALL :=
 
 # The first rule is the default goal; its prerequisites are filled in at the end of the file.
 .PHONY: default all clean list
@@ -110,8 +113,27 @@ $(error case $(CASE): input $(INPUT_PATH) is missing; put the scan there or set 
 endif
 $(VOLUME): $(INPUT_PATH) $(CONVERT)
 	$(TIMED) $(T)/convert.s $(CONVERT) --quiet $(INPUT_PATH) $@
+else ifeq ($(CASE_KIND),model)
+# A surface model of the lumen is devoxelised in place of a scan; INPUT, optional, is the scan
+# that the report's slices cut.
+ifeq ($(wildcard $(MODEL)),)
+$(error case $(CASE): model $(MODEL) is missing; put the surface model there or set MODEL=path)
+endif
+DEVOXELISE_INPUT := $(MODEL)
+ifeq ($(strip $(INPUT)),)
+HAVE_VOLUME :=
 else
-$(error case $(CASE): CASE_KIND must be phantom or scan)
+ifeq ($(wildcard $(INPUT)),)
+$(error case $(CASE): input $(INPUT) is missing; put the scan there, set INPUT=path, or INPUT= for none)
+endif
+$(VOLUME): $(INPUT) $(CONVERT)
+	$(TIMED) $(T)/convert.s $(CONVERT) --quiet $(INPUT) $@
+endif
+else
+$(error case $(CASE): CASE_KIND must be phantom, scan or model)
+endif
+ifeq ($(HAVE_VOLUME),yes)
+ALL += $(VOLUME) $(OUT)/volume.nrrd $(OUT)/volume.nii.gz
 endif
 
 $(OUT)/volume.nrrd $(OUT)/volume.nii.gz: $(OUT)/volume.%: $(VOLUME) $(CONVERT)
@@ -120,9 +142,9 @@ $(OUT)/volume.nrrd $(OUT)/volume.nii.gz: $(OUT)/volume.%: $(VOLUME) $(CONVERT)
 # ---- Devoxelise: mask, mesh, distance grid ---------------------------------------------------
 ALL += $(MASK) $(MESH) $(GRID) $(OUT)/devoxelise-report.json
 $(MASK) $(MESH) $(GRID): $(OUT)/devoxelise-report.json ;
-$(OUT)/devoxelise-report.json: $(VOLUME) $(DEVOXELISE) \
+$(OUT)/devoxelise-report.json: $(DEVOXELISE_INPUT) $(DEVOXELISE) \
     $(call stamp,devoxelise,$(DEVOXELISE_ARGS))
-	$(TIMED) $(T)/devoxelise.s $(DEVOXELISE) $(VOLUME) $(DEVOXELISE_ARGS) --quiet --mask $(MASK) \
+	$(TIMED) $(T)/devoxelise.s $(DEVOXELISE) $(DEVOXELISE_INPUT) $(DEVOXELISE_ARGS) --quiet --mask $(MASK) \
 	  --mesh $(MESH) --grid $(GRID) --report $(OUT)/devoxelise-report.json
 	$(FOLLOW) $(MASK) $(MESH) $(GRID)
 
@@ -189,10 +211,12 @@ $(OUT)/sim/optimised.json: $(GRID) $(CL) $(OPT_DESIGN) $(SIMULATE) $(SIM_STAMP) 
 endif
 
 # ---- Pictures ---------------------------------------------------------------------------------
+ifeq ($(HAVE_VOLUME),yes)
 ALL += $(PICS)/slices/slices.json
 $(PICS)/slices/slices.json: $(VOLUME) $(MASK) $(CL) $(SLICES) $(call stamp,slices,$(SLICE_POINTS))
 	$(TIMED) $(T)/slices.s $(SLICES) --quiet $(VOLUME) --mask $(MASK) --centreline $(CL) \
 	  --points '$(SLICE_POINTS)' --out $(@D)
+endif
 
 # Joint-angle responses (scripts/plot-joints).
 ALL += $(foreach c,$(CONTROLLERS),$(PICS)/joints-$(c).png)

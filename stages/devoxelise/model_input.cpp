@@ -37,6 +37,7 @@ nlohmann::json report_json(const SurfaceModelReport& r, const ModelRun& run,
                 {"loops_closed_as_wall", r.loops_closed},
                 {"loops_left_open", r.loops_left_open},
                 {"cap_face_groups", r.cap_groups},
+                {"pieces_dropped", r.pieces_dropped},
                 {"reoriented", r.reoriented}};
   j["lumen_volume_mm3"] = r.mesh.enclosed_volume_mm3;
   j["mesh"] = mesh_measures_json(r.mesh);

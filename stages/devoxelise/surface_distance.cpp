@@ -227,6 +227,54 @@ void sign_outer_regions(const ImageGeometry& G, std::vector<std::uint8_t>& cls, 
   }
 }
 
+// Drops the closed connected pieces (faces sharing vertices, no boundary edge) but the one that
+// encloses the largest volume, as the scan path keeps one lumen component: they are other ducts
+// or debris. Open pieces stay (they may be parts of one torn wall, which the winding number reads
+// as a whole). Returns how many pieces were dropped.
+std::int64_t keep_largest_piece(SurfaceMesh& m) {
+  std::vector<std::int32_t> parent(m.vertices.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](std::int32_t v) {
+    while (parent[static_cast<std::size_t>(v)] != v)
+      v = parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
+    return v;
+  };
+  for (const auto& f : m.faces)
+    for (int k = 1; k < 3; ++k) {
+      const std::int32_t a = find(f[0]), b = find(f[k]);
+      if (a != b) parent[static_cast<std::size_t>(std::max(a, b))] = std::min(a, b);
+    }
+  std::unordered_map<std::pair<std::int32_t, std::int32_t>, int, PairHash> uses;
+  for (const auto& f : m.faces)
+    for (int k = 0; k < 3; ++k) ++uses[std::minmax(f[k], f[(k + 1) % 3])];
+  std::unordered_map<std::int32_t, double> volume;
+  std::unordered_map<std::int32_t, bool> open;
+  for (const auto& f : m.faces) {
+    const std::int32_t root = find(f[0]);
+    volume[root] += m.vertices[static_cast<std::size_t>(f[0])].dot(
+                        m.vertices[static_cast<std::size_t>(f[1])].cross(m.vertices[static_cast<std::size_t>(f[2])])) / 6.0;
+    for (int k = 0; k < 3; ++k) open[root] = open[root] || uses[std::minmax(f[k], f[(k + 1) % 3])] != 2;
+  }
+  std::int32_t best = -1;
+  for (const auto& [root, v] : volume)
+    if (best < 0 || std::abs(v) > std::abs(volume[best])) best = root;
+  std::int64_t dropped = 0;
+  for (const auto& [root, v] : volume) dropped += !open[root] && root != best;
+  if (dropped == 0) return 0;
+  std::size_t out = 0;
+  for (std::size_t f = 0; f < m.faces.size(); ++f) {
+    const std::int32_t root = find(m.faces[f][0]);
+    if (!open[root] && root != best) continue;
+    m.faces[out] = m.faces[f];
+    if (!m.face_labels.empty()) m.face_labels[out] = m.face_labels[f];
+    ++out;
+  }
+  m.faces.resize(out);
+  if (!m.face_labels.empty()) m.face_labels.resize(out);
+  // Unreferenced vertices are left in place: indices stay valid and the distance ignores them.
+  return dropped;
+}
+
 class StepTimer {
  public:
   StepTimer(std::vector<StepTime>& out, const ProgressFn& progress) : out_(out), progress_(progress) {}
@@ -306,6 +354,7 @@ SurfaceModelResult surface_model_distance(SurfaceMesh m, const SurfaceModelParam
   if (m.faces.empty()) fail(where, "faces", "the model has no triangle");
   close_model(m, rep);
   m.face_groups.clear();
+  rep.pieces_dropped = keep_largest_piece(m);
   if (measure_mesh(m).enclosed_volume_mm3 < 0.0) {
     for (auto& f : m.faces) std::swap(f[1], f[2]);
     for (auto& n : m.vertex_normals) n = -n;

@@ -2,7 +2,9 @@
 // capped duct mesh and its signed-distance grid, as the devoxelise stage gives them for a scan.
 //
 //   model (unit -> mm) --> caps: the source's face groups that are flat, or flat boundary loops
-//   closed by a fan and labelled caps (face label 1), small holes patched --> outward orientation (enclosed
+//   closed by a fan and labelled caps (face label 1), small holes patched --> closed pieces other
+//   than the one enclosing the largest volume dropped (one lumen, as from a scan) --> outward
+//   orientation (enclosed
 //   volume > 0) --> exact distances in the narrow band (narrow_band.hpp) signed by the
 //   generalised winding number (winding_number.hpp), once per run of band points along a grid
 //   row between two crossings of the wall --> one winding number per connected region outside
@@ -41,6 +43,7 @@ struct SurfaceModelReport {
   std::int64_t loops_closed = 0;        // small holes (<= 12 edges) closed as wall (label 0)
   std::int64_t loops_left_open = 0;     // longer loops that are not flat: left open
   std::int64_t cap_groups = 0;          // the model's flat face groups taken as caps
+  std::int64_t pieces_dropped = 0;      // closed connected pieces but the largest in volume
   bool reoriented = false;              // faces flipped to face outwards
   MeshMeasures mesh;                    // of the output mesh
   ImageGeometry grid;

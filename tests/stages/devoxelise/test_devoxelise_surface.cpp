@@ -242,13 +242,11 @@ TEST(SurfaceDistance, OpenCylinderIsCappedAtItsEndsWithCapLabels) {
 }
 
 TEST(SurfaceDistance, UnweldedSeamAndSmallHoleDoNotFlipTheSign) {
-  // A sphere whose vertices on one side of the plane x = 0.3 + 1e-9 are duplicated for the faces
-  // of one half (a seam left open along a great circle, not flat enough to be capped... it is
-  // flat: so tear it instead along a meridian half), and three faces removed (a small hole).
+  // A sphere torn along two quarter meridians (the faces of one quarter get their own copies of
+  // their vertices, 1e-4 mm apart: a seam left unwelded, whose loop is long and not flat, so it
+  // stays open), and three faces removed (a small hole, patched).
   SurfaceMesh m = icosphere(10.0, 4);
   const Vector3d c(0.3, -0.2, 0.1);
-  // Tear: faces with centroid y > c.y and z > c.z get their own copies of vertices with x < c.x,
-  // which opens a non-planar cut along the two quarter-circle arcs.
   std::map<std::int32_t, std::int32_t> copy;
   for (auto& f : m.faces) {
     const Vector3d g = (m.vertices[size_t(f[0])] + m.vertices[size_t(f[1])] + m.vertices[size_t(f[2])]) / 3.0;
@@ -350,4 +348,34 @@ TEST(SurfaceDistance, AortaWithOpenEndsIsCappedAtItsThreeOpeningsAndSignedRight)
   }
   EXPECT_GT(compared, 100000);
   EXPECT_EQ(wrong_side, 0);
+}
+
+TEST(SurfaceDistance, ClosedPiecesBesideTheLargestAreDroppedOpenOnesKept) {
+  // A sphere of radius 10 mm, a closed debris sphere of 2 mm 30 mm away, and an open saddle-shaped
+  // flap (its rim of 24 edges is not flat: left open) beside it: the debris goes, the flap stays,
+  // the lumen is the big sphere's.
+  SurfaceMesh m = icosphere(10.0, 3);
+  const SurfaceMesh debris = icosphere(2.0, 1, Vector3d(30, 0, 0));
+  const auto base = static_cast<std::int32_t>(m.vertices.size());
+  m.vertices.insert(m.vertices.end(), debris.vertices.begin(), debris.vertices.end());
+  for (auto f : debris.faces) m.faces.push_back({f[0] + base, f[1] + base, f[2] + base});
+  const auto flap = static_cast<std::int32_t>(m.vertices.size());
+  for (int j = 0; j <= 6; ++j)
+    for (int i = 0; i <= 6; ++i) {
+      const double x = i - 3.0, y = j - 3.0;
+      m.vertices.push_back(Vector3d(x, 20.0 + y, 0.3 * (x * x - y * y)));
+    }
+  for (int j = 0; j < 6; ++j)
+    for (int i = 0; i < 6; ++i) {
+      const std::int32_t a = flap + j * 7 + i;
+      m.faces.push_back({a, a + 1, a + 8});
+      m.faces.push_back({a, a + 8, a + 7});
+    }
+  SurfaceModelParams p;
+  p.grid_spacing_mm = 0.5;
+  const SurfaceModelResult r = surface_model_distance(m, p);
+  EXPECT_EQ(r.report.pieces_dropped, 1);
+  EXPECT_EQ(r.report.mesh.components, 2);  // the sphere and the flap
+  EXPECT_GT(r.grid.distance(Vector3d(30, 0, 0)), 0.0);   // the debris' inside is outside now
+  EXPECT_NEAR(r.grid.distance(Vector3d(0.3, -0.2, 0.1)), -10.0, 0.1);
 }
