@@ -16,27 +16,6 @@ namespace endoproto {
 
 namespace {
 
-class StepClock {
- public:
-  StepClock(std::vector<StepTime>& out, const ProgressFn& progress) : out_(out), progress_(progress) {}
-  void start(const char* step) {
-    step_ = step;
-    t0_ = std::chrono::steady_clock::now();
-    if (progress_) progress_(step_, 0.0);
-  }
-  void stop() {
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
-    out_.push_back({step_, s});
-    if (progress_) progress_(step_, 1.0);
-  }
-
- private:
-  std::vector<StepTime>& out_;
-  const ProgressFn& progress_;
-  std::string step_;
-  std::chrono::steady_clock::time_point t0_;
-};
-
 std::string number(double v) {
   std::ostringstream s;
   s.precision(7);

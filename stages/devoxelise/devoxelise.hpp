@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <chrono>
 #include <optional>
 #include <string>
 #include <vector>
@@ -47,6 +48,28 @@ struct DevoxeliseParams {
 struct StepTime {
   std::string step;
   double seconds = 0.0;
+};
+
+// Times the stage's named steps into `out` and reports each one's start and end to `progress`.
+class StepClock {
+ public:
+  StepClock(std::vector<StepTime>& out, const ProgressFn& progress) : out_(out), progress_(progress) {}
+  void start(const char* step) {
+    step_ = step;
+    t0_ = std::chrono::steady_clock::now();
+    if (progress_) progress_(step_, 0.0);
+  }
+  void stop() {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    out_.push_back({step_, s});
+    if (progress_) progress_(step_, 1.0);
+  }
+
+ private:
+  std::vector<StepTime>& out_;
+  const ProgressFn& progress_;
+  std::string step_;
+  std::chrono::steady_clock::time_point t0_;
 };
 
 struct DevoxeliseReport {

@@ -94,17 +94,7 @@ nlohmann::json report_json(const DevoxeliseReport& r, const std::string& input, 
                {"sign_disagreements", r.band.sign_disagreements},
                {"min_mm", r.grid_min_mm},
                {"max_mm", r.grid_max_mm}};
-  json out = json::object();
-  for (const auto& [k, v] : outputs) out[k] = v;
-  j["outputs"] = out;
-  json t = json::object();
-  double total = 0.0;
-  for (const auto& s : timings) {
-    t[s.step] = s.seconds;
-    total += s.seconds;
-  }
-  t["total"] = total;
-  j["timings_s"] = t;
+  add_outputs_and_timings(j, outputs, timings);
   j["memory"] = {{"peak_before_write_mib", peak_before_write_mib},
                  {"peak_mib", peak_memory_mib()},
                  {"input_as_float32_mib", static_cast<double>(r.scan.voxel_count()) * 4.0 / (1024.0 * 1024.0)}};

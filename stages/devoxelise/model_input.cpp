@@ -55,17 +55,7 @@ nlohmann::json report_json(const SurfaceModelReport& r, const ModelRun& run,
                {"inside_regions", r.inside_regions},
                {"min_mm", r.grid_min_mm},
                {"max_mm", r.grid_max_mm}};
-  json out = json::object();
-  for (const auto& [k, v] : outputs) out[k] = v;
-  j["outputs"] = out;
-  json t = json::object();
-  double total = 0.0;
-  for (const auto& s : timings) {
-    t[s.step] = s.seconds;
-    total += s.seconds;
-  }
-  t["total"] = total;
-  j["timings_s"] = t;
+  add_outputs_and_timings(j, outputs, timings);
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
   j["memory"] = {{"peak_mib", static_cast<double>(u.ru_maxrss) / 1024.0}};
@@ -73,6 +63,21 @@ nlohmann::json report_json(const SurfaceModelReport& r, const ModelRun& run,
 }
 
 }  // namespace
+
+void add_outputs_and_timings(nlohmann::json& j, const std::vector<std::pair<std::string, std::string>>& outputs,
+                             const std::vector<StepTime>& timings) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [k, v] : outputs) out[k] = v;
+  j["outputs"] = out;
+  nlohmann::json t = nlohmann::json::object();
+  double total = 0.0;
+  for (const auto& s : timings) {
+    t[s.step] = s.seconds;
+    total += s.seconds;
+  }
+  t["total"] = total;
+  j["timings_s"] = t;
+}
 
 nlohmann::json mesh_measures_json(const MeshMeasures& m) {
   return {{"vertices", m.vertices},

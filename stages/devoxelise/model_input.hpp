@@ -5,6 +5,8 @@
 #pragma once
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
@@ -34,7 +36,10 @@ int devoxelise_model(const ModelRun& run, AtomicFileSet& files, cli::StepProgres
 
 namespace endoproto {
 
-// The report's "mesh" object (both input kinds).
+// The report's "mesh" object, and its "outputs" and "timings_s" (with their total), for both
+// input kinds.
 nlohmann::json mesh_measures_json(const MeshMeasures& m);
+void add_outputs_and_timings(nlohmann::json& j, const std::vector<std::pair<std::string, std::string>>& outputs,
+                             const std::vector<StepTime>& timings);
 
 }  // namespace endoproto

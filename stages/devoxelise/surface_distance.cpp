@@ -275,26 +275,6 @@ std::int64_t keep_largest_piece(SurfaceMesh& m) {
   return dropped;
 }
 
-class StepTimer {
- public:
-  StepTimer(std::vector<StepTime>& out, const ProgressFn& progress) : out_(out), progress_(progress) {}
-  void start(const char* step) {
-    step_ = step;
-    t0_ = std::chrono::steady_clock::now();
-    if (progress_) progress_(step_, 0.0);
-  }
-  void stop() {
-    out_.push_back({step_, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count()});
-    if (progress_) progress_(step_, 1.0);
-  }
-
- private:
-  std::vector<StepTime>& out_;
-  const ProgressFn& progress_;
-  std::string step_;
-  std::chrono::steady_clock::time_point t0_;
-};
-
 ImageGeometry model_grid(const SurfaceMesh& m, double spacing, double margin, const std::string& where) {
   Eigen::Vector3d lo = m.vertices[0], hi = lo;
   for (const auto& v : m.vertices) {
@@ -320,7 +300,7 @@ SurfaceModelResult surface_model_distance(SurfaceMesh m, const SurfaceModelParam
   const std::string& where = params.where;
   SurfaceModelResult result;
   SurfaceModelReport& rep = result.report;
-  StepTimer clock(rep.timings, progress);
+  StepClock clock(rep.timings, progress);
   rep.threads = resolve_threads(params.threads);
   const int threads = rep.threads;
   if (!(params.unit_mm > 0.0) || !std::isfinite(params.unit_mm)) fail(where, "input-unit", "must be > 0 mm");

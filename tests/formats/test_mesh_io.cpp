@@ -560,3 +560,14 @@ TEST(MeshIoMalformed, LegacyVtk) {
   bin += std::string(20, '\0');
   expect_error(write_text("short.vtk", bin), "POINTS", "do not fit");
 }
+
+TEST(MeshIoParse, VtpCellEntityIdsBecomeFaceGroups) {
+  vtk::PolyData pd;
+  pd.points = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  pd.polys = {{0, 1, 2, 3}, {0, 2, 1}};
+  pd.cell_data["CellEntityIds"].values = {1, 2};
+  write_vtp(scratch("groups.vtp"), pd);
+  const SurfaceMesh m = read_mesh(scratch("groups.vtp"));
+  EXPECT_EQ(m.face_groups, (std::vector<std::int32_t>{1, 1, 2}));
+  EXPECT_TRUE(m.face_labels.empty());
+}

@@ -379,3 +379,27 @@ TEST(SurfaceDistance, ClosedPiecesBesideTheLargestAreDroppedOpenOnesKept) {
   EXPECT_GT(r.grid.distance(Vector3d(30, 0, 0)), 0.0);   // the debris' inside is outside now
   EXPECT_NEAR(r.grid.distance(Vector3d(0.3, -0.2, 0.1)), -10.0, 0.1);
 }
+
+TEST(SurfaceDistance, FlatFaceGroupsOfTheModelAreItsCaps) {
+  // A cylinder closed by its own caps as a SimVascular model gives it: ModelFaceID 1 on the wall,
+  // 2 and 3 on the caps (read from .vtp and .vtk cell data into face_groups).
+  SurfaceMesh m = open_cylinder(5.0, 30.0, 32, 10);
+  m.face_groups.assign(m.faces.size(), 1);
+  for (int end = 0; end < 2; ++end) {
+    const auto centre = static_cast<std::int32_t>(m.vertices.size());
+    m.vertices.push_back({0, 0, end * 30.0});
+    for (int s = 0; s < 32; ++s) {
+      const std::int32_t a = end * 10 * 32 + s, b = end * 10 * 32 + (s + 1) % 32;
+      m.faces.push_back(end ? std::array<std::int32_t, 3>{a, b, centre} : std::array<std::int32_t, 3>{b, a, centre});
+      m.face_groups.push_back(2 + end);
+    }
+  }
+  SurfaceModelParams p;
+  p.grid_spacing_mm = 0.5;
+  const SurfaceModelResult r = surface_model_distance(m, p);
+  EXPECT_EQ(r.report.boundary_loops, 0);
+  EXPECT_EQ(r.report.cap_groups, 2);
+  EXPECT_EQ(r.report.mesh.cap_faces, 64);
+  EXPECT_TRUE(r.report.mesh.closed_manifold());
+  EXPECT_NEAR(r.grid.distance(Vector3d(0, 0, 15)), -4.98, 0.02);  // the 32-gon's inradius: 4.976
+}
