@@ -5,11 +5,11 @@
 //
 // Evaluated hierarchically (Barill, Dickson, Schmidt, Levin and Jacobson 2018): a bounding-volume
 // tree over the faces, where a node farther than `beta` times its radius from q contributes its
-// far-field expansion to second order (the dipole of its area-weighted normal sum at its
-// area-weighted centroid, and the first moment of its area vectors about it), and nearer nodes
-// are opened down to exact solid angles (van Oosterom and Strackee 1983). With beta = 2 the
-// error is of the order of 1e-3 (measured against the exact sum in the tests), far below the
-// 1/2 that decides a side.
+// far-field expansion (the dipole of its area-weighted normal sum at its area-weighted centroid,
+// and the first moment of its area vectors about it; not the second-order terms of the paper),
+// and nearer nodes are opened down to exact solid angles (van Oosterom and Strackee 1983). With
+// beta = 2 the error measured against the exact sum is at most 0.07 (a sphere of 5120 faces,
+// tests), falling as 1 / beta^2: far below the 1/2 that decides a side.
 // Positions in LPS mm (any frame works: w is invariant under rigid motion).
 #pragma once
 
