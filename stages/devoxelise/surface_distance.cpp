@@ -289,7 +289,9 @@ ImageGeometry model_grid(const SurfaceMesh& m, double spacing, double margin, co
   if (!(n[0] * n[1] * n[2] <= static_cast<double>(default_limits().max_voxels)) || n[0] > 65535 || n[1] > 65535 ||
       n[2] > 65535)
     fail(where, "grid-spacing",
-         "the grid would have " + number(n[0]) + " x " + number(n[1]) + " x " + number(n[2]) + " points, above the limit");
+         "the grid would have " + number(n[0]) + " x " + number(n[1]) + " x " + number(n[2]) + " points, above the limit of " +
+             std::to_string(default_limits().max_voxels) +
+             (default_limits().max_voxels_origin.empty() ? "" : " (" + default_limits().max_voxels_origin + ")"));
   for (int a = 0; a < 3; ++a) G.size[static_cast<std::size_t>(a)] = static_cast<std::int64_t>(n[a]);
   return G;
 }

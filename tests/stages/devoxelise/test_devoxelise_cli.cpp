@@ -244,6 +244,9 @@ TEST_F(DevoxeliseCli, SurfaceModelThatEnclosesNothingOrWithScanFlagsIsRefused) {
     const RunResult r = run(ball.string() + flags + outs);
     EXPECT_EQ(r.exit_code, 2) << flags << ": " << r.err;
   }
+  // A grid beyond the memory budget is refused before it is allocated.
+  expect_clean_failure(ball.string() + " --grid-spacing 0.05 --max-memory-mb 100" + outs, "ball.ply", "grid-spacing",
+                       {"sheet.stl", "ball.ply"});
   const fs::path scan = write_sphere("scan.nrrd");
   const RunResult r = run(scan.string() + " --input-unit cm" + outs);
   EXPECT_EQ(r.exit_code, 2) << r.err;
