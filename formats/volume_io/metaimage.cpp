@@ -11,7 +11,9 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <iterator>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -41,6 +43,35 @@ struct MetaHeader {
   }
 };
 
+// The keys this reader interprets (ITK's spellings and aliases). Every other key is metadata
+// that ITK and SimpleITK copy into the header - a converted NIfTI's "dim[0]", "pixdim[1]",
+// "srow_x", "qform_code_name", "ITK_FileNotes" with free text, "ITK_InputFilterName" - which ITK
+// reads and ignores, and so do we.
+constexpr std::string_view kKnownKeys[] = {
+    "ObjectType", "NDims", "DimSize", "ElementSpacing", "ElementSize", "Offset", "Origin", "Position",
+    "TransformMatrix", "Rotation", "Orientation", "ElementType", "ElementNumberOfChannels", "BinaryData",
+    "BinaryDataByteOrderMSB", "ElementByteOrderMSB", "CompressedData", "CompressedDataSize", "HeaderSize",
+    "ElementDataFile"};
+
+bool known_key(std::string_view key) {
+  return std::any_of(std::begin(kKnownKeys), std::end(kKnownKeys), [&](std::string_view k) { return iequals(k, key); });
+}
+
+// A header line is "Key = Value": a key of printable ASCII (any name: brackets, dots, spaces),
+// then a value without control characters (tabs allowed; bytes past ASCII allowed, for free text
+// in UTF-8). A line that is not - binary bytes, a file of another kind - ends the parse with an
+// error naming the line.
+bool header_line_ok(std::string_view key, std::string_view value) {
+  if (key.empty()) return false;
+  for (const char c : key)
+    if (!std::isprint(static_cast<unsigned char>(c))) return false;
+  for (const char c : value) {
+    const auto u = static_cast<unsigned char>(c);
+    if ((u < 0x20 && c != '\t') || u == 0x7f) return false;
+  }
+  return true;
+}
+
 MetaHeader parse_header(std::string_view bytes, const std::string& where) {
   MetaHeader h;
   size_t pos = 0;
@@ -54,14 +85,14 @@ MetaHeader parse_header(std::string_view bytes, const std::string& where) {
     if (line.empty()) continue;
     const size_t eq = line.find('=');
     const std::string_view key = eq == std::string_view::npos ? std::string_view{} : trim(line.substr(0, eq));
-    bool key_ok = !key.empty();
-    for (const char c : key) key_ok = key_ok && (std::isalnum(static_cast<unsigned char>(c)) || c == '_');
-    if (!key_ok)
+    const std::string_view value = eq == std::string_view::npos ? std::string_view{} : trim(line.substr(eq + 1));
+    if (!header_line_ok(key, value))
       fail(where, "header",
            "line " + std::to_string(line_no) + " is not 'Key = Value' (not a MetaImage header?)");
+    if (!known_key(key)) continue;
     // A key given twice has no defined meaning; refusing it beats guessing which one counts.
     if (h.get(key)) fail(where, key, "given twice");
-    h.fields.emplace_back(std::string(key), std::string(trim(line.substr(eq + 1))));
+    h.fields.emplace_back(std::string(key), std::string(value));
     if (iequals(key, "ElementDataFile")) {
       h.data_offset = pos;
       return h;

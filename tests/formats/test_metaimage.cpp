@@ -168,6 +168,49 @@ TEST(MetaImage, ReadsHandWrittenVariants) {
   }
 }
 
+// Truth: a header laid out as SimpleITK 2.x writes a NIfTI it converted (sitk.WriteImage of an
+// image read from .nii.gz): ITK's MetaIO keys, then the metadata dictionary copied as further
+// "Key = Value" lines whose names hold brackets, digits and underscores and whose values are
+// free text or empty. ITK reads such a file and ignores the unknown keys; so must we, with the
+// geometry and voxels from the keys we use (tolerance 0: decimals and bytes written here).
+TEST(MetaImage, IgnoresTheExtraKeysSimpleItkWrites) {
+  ScratchDir dir("mha");
+  const std::string header =
+      "ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = False\n"
+      "CompressedData = False\nTransformMatrix = -1 0 0 0 -1 0 0 0 1\nOffset = 120.5 -80.25 -30\n"
+      "CenterOfRotation = 0 0 0\nAnatomicalOrientation = LPI\nElementSpacing = 0.29 0.29 0.6\n"
+      "DimSize = 2 2 1\n"
+      "ITK_FileNotes = converted from scan.nii.gz by a = b script; see notes (v2.1)\n"
+      "ITK_InputFilterName = NiftiImageIO\n"
+      "ITK_original_direction = [UNKNOWN_PRINT_CHARACTERISTICS]\n"
+      "aux_file = \ndescrip = \nbitpix = 16\ncal_max = 0\ndatatype = 4\n"
+      "dim[0] = 3\ndim[1] = 2\ndim[2] = 2\ndim[3] = 1\n"
+      "pixdim[0] = 1\npixdim[1] = 0.29\npixdim[2] = 0.29\npixdim[3] = 0.6\n"
+      "qform_code_name = NIFTI_XFORM_SCANNER_ANAT\nqoffset_x = -120.5\nquatern_b = 0\n"
+      "srow_x = -0.29 0 0 -120.5\nsrow_y = 0 -0.29 0 80.25\nsrow_z = 0 0 0.6 -30\n"
+      "xyzt_units = 10\nITK.meta.data-with.dots = 1\nSeries Description = CTA (arterial)\n"
+      "ElementType = MET_SHORT\nElementDataFile = LOCAL\n";
+  write_all(dir / "sitk.mha", header + le16(1) + le16(2) + le16(3) + le16(0xfffe));
+  const Volume v = read_metaimage(dir / "sitk.mha");
+  ASSERT_EQ(v.pixel_type(), PixelType::Int16);
+  EXPECT_EQ(v.geometry.size, (std::array<std::int64_t, 3>{2, 2, 1}));
+  EXPECT_EQ(v.geometry.spacing_mm, Eigen::Vector3d(0.29, 0.29, 0.6));
+  EXPECT_EQ(v.geometry.origin_mm, Eigen::Vector3d(120.5, -80.25, -30));
+  EXPECT_EQ(v.geometry.direction, Eigen::Matrix3d(Eigen::Vector3d(-1, -1, 1).asDiagonal()));
+  EXPECT_EQ(v.value(0, 0, 0), 1.0);
+  EXPECT_EQ(v.value(1, 1, 0), -2.0);
+  // An unknown key given twice is ignored too; a known one twice still is not.
+  write_all(dir / "twice.mha", "NDims = 3\ndim[0] = 3\ndim[0] = 3\nDimSize = 1 1 1\nElementType = MET_UCHAR\n"
+                               "ElementDataFile = LOCAL\nx");
+  EXPECT_EQ(read_metaimage(dir / "twice.mha").value(0), 120.0);
+  // A control character in a line is not a header line (binary bytes before ElementDataFile).
+  write_all(dir / "ctl.mha", "NDims = 3\nnotes = a\x01" "b\nDimSize = 1 1 1\nElementType = MET_UCHAR\n"
+                             "ElementDataFile = LOCAL\nx");
+  const std::string m = format_error_of([&] { read_metaimage(dir / "ctl.mha"); });
+  EXPECT_NAMES(m, "ctl.mha", "header");
+  EXPECT_NE(m.find("line 2"), std::string::npos) << m;
+}
+
 // Truth: the data README (header values) and VTK's vtkMetaImageReader (voxel values at four
 // voxels, maximum), read independently of this code. Tolerance: exact for the header decimals
 // and float32 voxels.
