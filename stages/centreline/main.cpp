@@ -18,6 +18,7 @@
 #include "formats/mesh_io/mesh_io.hpp"
 #include "stages/centreline/extract_centreline.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 
 namespace {
@@ -25,38 +26,6 @@ namespace {
 using endoproto::Frame;
 
 // "X,Y,Z" in mm; throws std::invalid_argument naming the option.
-Eigen::Vector3d parse_point(const std::string& text, const std::string& option) {
-  const auto p = endoproto::cli::parse_triple<double, std::invalid_argument>(
-      option, text, endoproto::cli::expected_triple("X,Y,Z in mm"));
-  return {p[0], p[1], p[2]};
-}
-
-std::vector<Eigen::Vector3d> parse_points(const std::string& text, const std::string& option) {
-  std::vector<Eigen::Vector3d> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ';'))
-    if (!item.empty()) out.push_back(parse_point(item, option));
-  if (out.empty()) throw std::invalid_argument(option + ": no point given");
-  return out;
-}
-
-// A malformed point is a usage error (exit 2), found while the flags are parsed. CLI11 prefixes
-// the option's name to the message.
-CLI::Validator point_check(bool many) {
-  return CLI::Validator(
-      [many](std::string& text) -> std::string {
-        try {
-          if (many) parse_points(text, "");
-          else parse_point(text, "");
-        } catch (const std::invalid_argument& e) {
-          return std::string(e.what()).substr(2);  // without the empty option's ": "
-        }
-        return {};
-      },
-      many ? "X,Y,Z;..." : "X,Y,Z");
-}
-
 nlohmann::json point_json(const Eigen::Vector3d& p, Frame frame) {
   const Eigen::Vector3d q = endoproto::convert_point(p, Frame::LPS, frame);
   return {q.x(), q.y(), q.z()};
@@ -95,11 +64,10 @@ int main(int argc, char** argv) {
   app.add_option("--frame", frame, "Frame of the written centreline's and report's coordinates")
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
-  app.add_option("--source", source_text, "Source point X,Y,Z (LPS mm); default: widest opening")
-      ->check(point_check(false));
+  app.add_option("--source", source_text,
+                 std::string("Source point: ") + endoproto::cli::kPointsForms + " of one point; default: widest opening");
   app.add_option("--targets", targets_text,
-                 "Target points X,Y,Z;X,Y,Z;... (LPS mm); default: every other end found")
-      ->check(point_check(true));
+                 std::string("Target points: ") + endoproto::cli::kPointsForms + "; default: every other end found");
   app.add_option("--step", options.step_mm, "Spacing of the output points (mm)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -116,8 +84,8 @@ int main(int argc, char** argv) {
     using Clock = std::chrono::steady_clock;
     const auto t0 = Clock::now();
     const Frame out_frame = *endoproto::parse_frame(frame);
-    if (!source_text.empty()) options.source_mm = parse_point(source_text, "--source");
-    if (!targets_text.empty()) options.targets_mm = parse_points(targets_text, "--targets");
+    if (!source_text.empty()) options.source_mm = endoproto::cli::parse_point("--source", source_text);
+    if (!targets_text.empty()) options.targets_mm = endoproto::cli::parse_points("--targets", targets_text);
     options.where = grid_path;
 
     const endoproto::DistanceGrid grid = endoproto::read_distance_grid(grid_path);

@@ -20,6 +20,7 @@
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
 
@@ -149,7 +150,8 @@ int main(int argc, char** argv) {
                  "below (a level set, negative inside, with --iso 0)")
       ->check(CLI::IsMember({"above", "below"}, CLI::ignore_case))
       ->capture_default_str();
-  app.add_option("--seed", seed_text, "X,Y,Z in mm (LPS): keep the component holding this point (default: the largest)");
+  app.add_option("--seed", seed_text, std::string("Keep the component holding this point: ") + cli::kPointsForms +
+                                          " of one point (default: the largest)");
   app.add_option("--mask", mask_path, "Output lumen mask, uint8 0/1 on the scan grid (.nrrd .mha .nii .nii.gz)");
   app.add_option("--smooth", smooth, "Gaussian pre-smoothing sigma, mm (0 = none)")->capture_default_str();
   app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing)");
@@ -187,7 +189,7 @@ int main(int argc, char** argv) {
     DevoxeliseParams params;
     if (iso_opt->count() > 0) params.iso = iso;
     params.inside = (inside == "below" || inside == "BELOW") ? InsideSide::Below : InsideSide::Above;
-    if (!seed_text.empty()) params.seed_mm = parse_xyz(seed_text, "--seed");
+    if (!seed_text.empty()) params.seed_mm = cli::parse_point("--seed", seed_text);
     params.smooth_sigma_mm = smooth;
     if (app.count("--grid-spacing") > 0) params.grid_spacing_mm = grid_spacing;
     if (app.count("--band") > 0) params.band_mm = band;

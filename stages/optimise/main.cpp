@@ -21,6 +21,7 @@
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/optimise/genetic_algorithm.hpp"
 #include "stages/optimise/level1_objective.hpp"
@@ -34,12 +35,6 @@ namespace {
 namespace fs = std::filesystem;
 
 // "X,Y,Z" in mm; throws std::invalid_argument naming the option.
-Eigen::Vector3d parse_point(const std::string& text, const std::string& option) {
-  const auto p = endoproto::cli::parse_triple<double, std::invalid_argument>(
-      option, text, endoproto::cli::expected_triple("X,Y,Z in mm"));
-  return {p[0], p[1], p[2]};
-}
-
 // An output's folder must exist before the run starts: a run is not wasted on a typo.
 void check_output(const std::string& path, const std::string& option) {
   if (path.empty()) return;
@@ -98,7 +93,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   auto* tb = app.add_option("--target-branch", target_branch,
                             "Target: the end of this branch (index); default: the end farthest from the source");
-  auto* tp = app.add_option("--target", target_text, "Target: the centreline point nearest X,Y,Z (LPS mm)");
+  auto* tp = app.add_option("--target", target_text, std::string("Target: the centreline point nearest this point, ") +
+                                                               endoproto::cli::kPointsForms + " of one point");
   tb->excludes(tp);
   app.add_option("--target-tolerance", target.max_point_offset_mm,
                  "A --target farther than this from the centreline is refused (mm)")
@@ -188,7 +184,7 @@ int main(int argc, char** argv) {
     check_output(population_path, "--population-out");
     check_output(report_path, "--report");
     if (target_branch) target.branch = *target_branch;
-    if (!target_text.empty()) target.point_mm = parse_point(target_text, "--target");
+    if (!target_text.empty()) target.point_mm = endoproto::cli::parse_point("--target", target_text);
 
     endoproto::CentrelineReadOptions ro;
     ro.file_frame = *endoproto::parse_frame(frame);

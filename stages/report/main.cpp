@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--points", points,
                  "';'-separated points: X,Y,Z (LPS mm) | source | bifurcations | arc:F (fraction F of the "
-                 "arc from the source to the farthest end)")
+                 "arc from the source to the farthest end) | a .mrk.json, .csv or .fcsv file of points")
       ->capture_default_str();
   app.add_option("--planes", planes_text, "Comma-separated planes among axial, coronal, sagittal")
       ->capture_default_str();

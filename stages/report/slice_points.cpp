@@ -1,5 +1,7 @@
 #include "stages/report/slice_points.hpp"
 
+#include "formats/points_io.hpp"
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -82,6 +84,9 @@ std::vector<NamedPoint> resolve_points(std::string_view list, const Centreline* 
       need_centreline(item);
       for (const auto& n : centreline->nodes)
         if (n.kind == NodeKind::Bifurcation) out.push_back({item, n.position_mm});
+    } else if (is_points_file(item)) {
+      const std::vector<Eigen::Vector3d> points = read_points(item);
+      for (std::size_t k = 0; k < points.size(); ++k) out.push_back({item + "[" + std::to_string(k) + "]", points[k]});
     } else if (item.rfind("arc:", 0) == 0) {
       need_centreline(item);
       double f = 0.0;

@@ -4,6 +4,8 @@
 //   bifurcations   every Bifurcation node (none is not an error: the spec is then empty)
 //   arc:F          the centreline point at fraction F (0..1) of the arc length from the source to
 //                  the farthest end, on that path
+//   FILE           every point of a .mrk.json, .csv or .fcsv file (formats/points_io.hpp), each
+//                  named FILE[k]; a file that cannot be read throws its FormatError
 // A list is several specifications separated by ';'.
 #pragma once
 

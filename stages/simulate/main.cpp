@@ -18,6 +18,7 @@
 #include "formats/trajectory_io.hpp"
 #include "formats/trajectory_vtp.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "stages/simulate/snapshots.hpp"
@@ -107,7 +108,8 @@ int main(int argc, char** argv) {
                  "posterior: 0,9.81,0); default none");
   auto* depth_opt = app.add_option("--depth", depth, "Stop when the insertion reaches this depth, mm");
   auto* target_opt = app.add_option("--target", target,
-                                    "Target point X,Y,Z (LPS mm) in the lumen: the run stops when the head's tip comes "
+                                    std::string("Target point in the lumen, ") + endoproto::cli::kPointsForms +
+                                        " of one point: the run stops when the head's tip comes "
                                     "within --target-radius of it, and follow plans along the centreline to it");
   std::optional<double> target_radius;
   app.add_option("--target-radius", target_radius,
@@ -141,8 +143,7 @@ int main(int argc, char** argv) {
       fail(out_path, "--out", "the trajectory is written as .csv or .vtp");
     std::optional<Eigen::Vector3d> target_mm;
     if (!target.empty()) {
-      const auto t = endoproto::cli::parse_triple<double>("--target", target, endoproto::cli::expected_triple("X,Y,Z in mm"));
-      target_mm = Eigen::Vector3d(t[0], t[1], t[2]);
+      target_mm = endoproto::cli::parse_point("--target", target);
     }
     Eigen::Vector3d gravity_m_s2 = Eigen::Vector3d::Zero();
     if (!gravity.empty()) {

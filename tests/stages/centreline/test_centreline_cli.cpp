@@ -22,6 +22,8 @@ namespace {
 using testing::ScratchDir;
 using testing::Tube;
 
+void write_text(const testing::fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+
 Tube line_tube(const Eigen::Vector3d& from, double angle, double length, double r) {
   const Eigen::Vector3d d(std::sin(angle), 0.0, std::cos(angle));
   return testing::make_tube([&](double t) -> Eigen::Vector3d { return from + t * d; }, [&](double) { return r; }, 0.0,
@@ -162,6 +164,31 @@ TEST_F(CentrelineCli, SourceAndTargetsFromTheCommandLine) {
       ends += (n.position_mm - Eigen::Vector3d(-8.6, 0, 12.3)).norm() < 1e-9 ||
               (n.position_mm - Eigen::Vector3d(7.7, 0, 9.2)).norm() < 1e-9;
   EXPECT_EQ(ends, 2);
+}
+
+// Points placed in 3D Slicer go straight in: the source from a markups file in RAS and the
+// targets from a CSV with a header must give, byte for byte, the centreline of the same points
+// typed in LPS. A single-point flag given a file of several is refused naming the count.
+TEST_F(CentrelineCli, PointsFromMarkupsAndCsvFilesAsIfTyped) {
+  write_text(dir_ / "source.mrk.json",
+             "{\"@schema\": \"https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/"
+             "Resources/Schema/markups-schema-v1.0.3.json#\", \"markups\": [{\"type\": \"Fiducial\", "
+             "\"coordinateSystem\": \"RAS\", \"controlPoints\": [{\"id\": \"1\", \"label\": \"F-1\", "
+             "\"position\": [-0.1, -0.0, -15.0], \"positionStatus\": \"defined\"}]}]}");
+  write_text(dir_ / "targets.csv", "label,x,y,z\nleft,-8.6,0,12.3\nright,7.7,0,9.2\n");
+  const std::string grid = dir_ / "grid.nrrd";
+  ASSERT_EQ(centreline(grid + " --out " + (dir_ / "typed.json") + " --source 0.1,0,-15 --targets '-8.6,0,12.3;7.7,0,9.2'")
+                .exit_code,
+            0);
+  const testing::RunResult r = centreline(grid + " --out " + (dir_ / "files.json") + " --source " +
+                                          (dir_ / "source.mrk.json") + " --targets " + (dir_ / "targets.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(testing::read_all(dir_ / "files.json"), testing::read_all(dir_ / "typed.json"));
+
+  const testing::RunResult two = centreline(grid + " --out " + (dir_ / "two.json") + " --source " + (dir_ / "targets.csv"));
+  EXPECT_EQ(two.exit_code, 1);
+  EXPECT_NE(two.err.find("targets.csv: --source: holds 2 points, the option takes one"), std::string::npos) << two.err;
+  EXPECT_FALSE(testing::fs::exists(dir_ / "two.json"));
 }
 
 TEST_F(CentrelineCli, BadInputExitsWithOneLineAndNoOutput) {
