@@ -16,7 +16,9 @@
 #include <initializer_list>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <utility>
+#include <variant>
 #include <vector>
 
 #include "formats/error.hpp"
@@ -36,6 +38,7 @@ constexpr std::int64_t kHeadBytes = std::int64_t{1} << 16;
 
 struct NrrdHeader {
   std::vector<std::pair<std::string, std::string>> fields;
+  std::vector<std::pair<std::string, std::string>> key_values;  // "key:=value" lines, in order
   bool has_attached_data = false;  // a blank line ended the header
   size_t data_offset = 0;          // first byte after that blank line
 
@@ -74,7 +77,10 @@ NrrdHeader parse_header(std::string_view bytes, const std::string& where) {
     if (line.front() == '#') continue;
     const size_t kv = line.find(":=");
     const size_t colon = line.find(": ");
-    if (kv != std::string_view::npos && (colon == std::string_view::npos || kv < colon)) continue;
+    if (kv != std::string_view::npos && (colon == std::string_view::npos || kv < colon)) {
+      h.key_values.emplace_back(std::string(line.substr(0, kv)), std::string(line.substr(kv + 2)));
+      continue;
+    }
     if (colon == std::string_view::npos) {
       if (line.back() == ':') {
         h.add(std::string(trim(line.substr(0, line.size() - 1))), std::string(), where);
@@ -196,7 +202,39 @@ std::vector<std::optional<Eigen::Vector3d>> parse_directions(std::string_view te
 
 }  // namespace
 
-Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
+namespace {
+
+// `v` holds `layers` volumes of geometry `g` interleaved along i (element l of voxel n at
+// n * layers + l): one volume each.
+std::vector<Volume> split_layers(Volume v, const ImageGeometry& g, std::int64_t layers) {
+  if (layers == 1) {
+    v.geometry = g;
+    std::vector<Volume> one;
+    one.push_back(std::move(v));
+    return one;
+  }
+  std::vector<Volume> out;
+  const std::int64_t n = g.voxel_count();
+  for (std::int64_t l = 0; l < layers; ++l) {
+    Volume layer = make_volume(g, v.pixel_type());
+    std::visit(
+        [&](const auto& all) {
+          auto& dst = std::get<std::decay_t<decltype(all)>>(layer.voxels);
+          for (std::int64_t i = 0; i < n; ++i) dst[static_cast<size_t>(i)] = all[static_cast<size_t>(i * layers + l)];
+        },
+        v.voxels);
+    out.push_back(std::move(layer));
+  }
+  return out;
+}
+
+// Most layers a 4D file may hold on its list axis (3D Slicer puts one layer per group of
+// overlapping segments: a handful).
+constexpr std::int64_t kMaxLayers = 256;
+
+// One volume per element of a leading list axis (one volume for a 3D file), and the key/values.
+// `allow_layers`: a 4D file whose first axis is a list is read, not refused.
+NrrdLayers read_nrrd_file(const fs::path& path, const ReadLimits& limits, bool allow_layers) {
   const std::string where = path.string();
   // The header from the file's first bytes when it ends there: raw attached voxels are then read
   // straight into the volume, and the file is never copied whole into memory.
@@ -214,8 +252,16 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
   };
 
   const std::int64_t dimension = parse_ints(require("dimension"), 1, where, "dimension")[0];
-  if (dimension >= 4) fail(where, "dimension", std::to_string(dimension) + "D volumes are not supported");
-  if (dimension != 3) fail(where, "dimension", std::to_string(dimension) + " (3D volumes only)");
+  const bool layered = allow_layers && dimension == 4;
+  if (dimension >= 4 && !layered) fail(where, "dimension", std::to_string(dimension) + "D volumes are not supported");
+  if (dimension != 3 && !layered) fail(where, "dimension", std::to_string(dimension) + " (3D volumes only)");
+  const size_t nd = static_cast<size_t>(dimension), first = layered ? 1 : 0;  // first domain axis
+  if (layered) {
+    const auto* kinds = h.get("kinds");
+    const auto k = kinds ? split_whitespace(*kinds) : std::vector<std::string_view>{};
+    if (k.size() != 4 || !(iequals(k[0], "list") || iequals(k[0], "vector")))
+      fail(where, "kinds", "a 4D file must have a list axis first (\"kinds: list domain domain domain\")");
+  }
 
   const std::string& type_text = require("type");
   const NrrdTypeName* type = nullptr;
@@ -225,8 +271,11 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
     fail(where, "type", quote(type_text) + " is not supported (8 to 32-bit integers, float, double)");
 
   ImageGeometry g;
-  const auto sizes = parse_ints(require("sizes"), 3, where, "sizes");
-  for (int a = 0; a < 3; ++a) g.size[a] = sizes[a];
+  const auto sizes = parse_ints(require("sizes"), nd, where, "sizes");
+  for (int a = 0; a < 3; ++a) g.size[a] = sizes[first + a];
+  const std::int64_t layers = layered ? sizes[0] : 1;
+  if (layers < 1 || layers > kMaxLayers)
+    fail(where, "sizes", std::to_string(layers) + " layers on the list axis (1 to " + std::to_string(kMaxLayers) + ")");
 
   // World frame.
   std::optional<Eigen::Vector3d> flip;
@@ -252,22 +301,24 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
   const auto* directions_text = h.get("space directions");
   if (flip && directions_text) {
     const auto dirs = parse_directions(*directions_text, where);
-    if (dirs.size() != 3)
-      fail(where, "space directions", "expected 3 axis vectors, found " + std::to_string(dirs.size()));
+    if (dirs.size() != nd)
+      fail(where, "space directions", "expected " + std::to_string(nd) + " axis entries, found " + std::to_string(dirs.size()));
+    if (layered && dirs[0]) fail(where, "space directions", "the list axis must be 'none'");
     for (int a = 0; a < 3; ++a) {
-      if (!dirs[a]) fail(where, "space directions", "axis " + std::to_string(a) + " is 'none' (scalar 3D volumes only)");
-      const double norm = dirs[a]->norm();
+      const auto& dir = dirs[first + a];
+      if (!dir) fail(where, "space directions", "axis " + std::to_string(first + a) + " is 'none' (scalar 3D volumes only)");
+      const double norm = dir->norm();
       if (!std::isfinite(norm) || norm <= 0.0)
         fail(where, "space directions", "axis " + std::to_string(a) + " vector is zero or not finite");
       g.spacing_mm[a] = norm;
-      g.direction.col(a) = flip->cwiseProduct(*dirs[a] / norm);
+      g.direction.col(a) = flip->cwiseProduct(*dir / norm);
     }
     spacing_field = "space directions";
   } else {
     if (flip && !directions_text) fail(where, "space directions", "missing (required with 'space')");
     if (const auto* sp = h.get("spacings")) {
-      const auto s = parse_doubles(*sp, 3, where, "spacings");
-      for (int a = 0; a < 3; ++a) g.spacing_mm[a] = s[a];
+      const auto s = parse_doubles(*sp, nd, where, "spacings");
+      for (int a = 0; a < 3; ++a) g.spacing_mm[a] = s[first + a];
     }
   }
   if (flip) {
@@ -304,7 +355,23 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
     if (byte_skip == -1 && enc != Enc::Raw) fail(where, "byte skip", "-1 is allowed with raw encoding only");
   }
 
-  const std::int64_t need = voxel_data_bytes(g, element_bytes(type->type), limits, where, "sizes");
+  if (layers > 1 && g.voxel_count() > limits.max_voxels / layers)
+    fail(where, "sizes", std::to_string(layers) + " layers of " + std::to_string(g.voxel_count()) +
+                             " voxels exceed the limit of " + std::to_string(limits.max_voxels) + " voxels");
+  // The layers interleaved (the list axis fastest) are decoded as one volume `layers` times
+  // wider along i, then split.
+  const ImageGeometry stored = [&] {
+    ImageGeometry s = g;
+    s.size[0] *= layers;
+    return s;
+  }();
+  const auto result = [&](Volume v) {
+    NrrdLayers out;
+    out.key_values = h.key_values;
+    out.layers = split_layers(std::move(v), g, layers);
+    return out;
+  };
+  const std::int64_t need = voxel_data_bytes(g, element_bytes(type->type) * static_cast<int>(layers), limits, where, "sizes");
 
   // Data: attached after the blank line, or in "data file" relative to the header's folder.
   const std::string* data_file = h.get("data file");
@@ -328,7 +395,7 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
     try {
       if (as_is) {
         const std::int64_t size = read_file_head(data_path, 0, limits.max_bytes).file_size;
-        return read_voxels_in_place(g, type->type, data_path, 0, size, byte_skip, "byte skip", where, in_file);
+        return result(read_voxels_in_place(stored, type->type, data_path, 0, size, byte_skip, "byte skip", where, in_file));
       }
       detached_bytes = read_file_bytes(data_path, limits.max_bytes);
     } catch (const FormatError& e) {
@@ -340,8 +407,8 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
     if (!h.has_attached_data)
       fail(where, "data file", "missing (the header has no blank line before attached data and names no data file)");
     if (as_is)
-      return read_voxels_in_place(g, type->type, path, static_cast<std::int64_t>(h.data_offset), head.file_size,
-                                  byte_skip, "byte skip", where);
+      return result(read_voxels_in_place(stored, type->type, path, static_cast<std::int64_t>(h.data_offset), head.file_size,
+                                  byte_skip, "byte skip", where));
     if (!head.whole()) head.bytes = read_file_bytes(path, limits.max_bytes);
     data = std::string_view(head.bytes).substr(h.data_offset);
   }
@@ -362,20 +429,31 @@ Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
       data.remove_prefix(static_cast<size_t>(byte_skip));
     }
     require_bytes(where, "data", need, static_cast<std::int64_t>(data.size()), in_file);
-    return decode_voxels(g, data, type->type, big_endian, where, "data");
+    return result(decode_voxels(stored, data, type->type, big_endian, where, "data"));
   }
   if (enc == Enc::Ascii) {
     if (byte_skip > static_cast<std::int64_t>(data.size()))
       fail(where, "byte skip", std::to_string(byte_skip) + " bytes exceed the data" + in_file);
     data.remove_prefix(static_cast<size_t>(byte_skip));
-    return decode_ascii_voxels(g, data, type->type, where, "data");
+    return result(decode_ascii_voxels(stored, data, type->type, where, "data"));
   }
   if (byte_skip > limits.max_bytes - need) fail(where, "byte skip", "exceeds the size limit");
   require_inflatable(where, "data", static_cast<std::int64_t>(data.size()), byte_skip + need);
   const std::string raw = inflate_bytes(data, byte_skip + need, limits.max_bytes, where, "data");
-  return decode_voxels(g, std::string_view(raw).substr(static_cast<size_t>(byte_skip)), type->type, big_endian,
-                       where, "data");
+  return result(decode_voxels(stored, std::string_view(raw).substr(static_cast<size_t>(byte_skip)), type->type, big_endian,
+                       where, "data"));
 }
+
+}  // namespace
+
+Volume read_nrrd(const fs::path& path, const ReadLimits& limits) {
+  return std::move(read_nrrd_file(path, limits, false).layers.front());
+}
+
+NrrdLayers read_nrrd_layers(const fs::path& path, const ReadLimits& limits) {
+  return read_nrrd_file(path, limits, true);
+}
+
 
 void write_nrrd(const fs::path& path, const Volume& v, bool compress) {
   const std::string where = path.string();

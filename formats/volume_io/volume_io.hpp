@@ -11,6 +11,8 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -42,6 +44,15 @@ void write_metaimage(const std::filesystem::path& path, const Volume& v, bool co
 Volume read_nifti(const std::filesystem::path& path, const ReadLimits& limits = default_limits());
 void write_nifti(const std::filesystem::path& path, const Volume& v);
 Volume read_nrrd(const std::filesystem::path& path, const ReadLimits& limits = default_limits());
+// A NRRD file with its "key:=value" pairs, and for a 4D file whose first axis is a list ("kinds:
+// list domain domain domain", "space directions: none (..) (..) (..)"; 3D Slicer's layered
+// segmentations) one volume per element of that axis, each on the grid of the other three. A 3D
+// file gives one volume. Up to 256 layers.
+struct NrrdLayers {
+  std::vector<Volume> layers;
+  std::vector<std::pair<std::string, std::string>> key_values;  // in file order, untrimmed
+};
+NrrdLayers read_nrrd_layers(const std::filesystem::path& path, const ReadLimits& limits = default_limits());
 void write_nrrd(const std::filesystem::path& path, const Volume& v, bool compress = true);
 // `pattern`: a folder (every .png/.tif/.tiff in it, any letter case) or a glob such as
 // "scan/slice_*.png" (* and ? in the file name only; of its matches, only .png/.tif/.tiff files
