@@ -14,6 +14,8 @@ add_library(endoproto_devoxelise STATIC
   signed_distance.cpp
   narrow_band.cpp
   devoxelise.cpp
+  label_selection.cpp
+  mask_level_set.cpp
   $<TARGET_OBJECTS:endoproto_devoxelise_cgal>)
 target_include_directories(endoproto_devoxelise PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_devoxelise

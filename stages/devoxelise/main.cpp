@@ -18,11 +18,14 @@
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
+#include "formats/slicer_segmentation.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/common/cli_main.hpp"
 #include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
+#include "stages/devoxelise/label_selection.hpp"
+#include "stages/devoxelise/mask_level_set.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -166,6 +169,16 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
   app.add_option("--slice-spacing", slice_spacing_text, "SX,SY,SZ in mm for slice folders, which carry no geometry");
+  std::int64_t label = 0;
+  std::string segment;
+  auto* label_opt = app.add_option("--label", label,
+                                   "The input is an integer label map (nnU-Net, TotalSegmentator): take label N, "
+                                   "its surface smoothed within its voxels; the grid covers its box + 8 voxels");
+  auto* segment_opt = app.add_option("--segment", segment,
+                                     "The input is a 3D Slicer .seg.nrrd: take the segment of this name, as --label");
+  for (auto* o : {label_opt, segment_opt})
+    o->excludes(iso_opt)->excludes(otsu_opt)->excludes("--inside")->excludes("--smooth");
+  label_opt->excludes(segment_opt);
   cli::CommonFlags common;
   cli::add_common_flags(app, common);
   return cli::run(app, argc, argv, [&]() -> int {
@@ -203,7 +216,18 @@ int main(int argc, char** argv) {
     std::vector<StepTime> timings;
     auto t0 = Clock::now();
     printer("read", 0.0);
-    Volume volume = read_volume(input, read_options);
+    // An existing segmentation: the structure's mask becomes a smooth level set, negative inside.
+    Volume volume;
+    if (label_opt->count() > 0)
+      volume = mask_level_set(label_mask(read_volume(input, read_options), label, input), {.threads = threads}, input);
+    else if (segment_opt->count() > 0)
+      volume = mask_level_set(segment_mask(read_slicer_segmentation(input), segment, input), {.threads = threads}, input);
+    else
+      volume = read_volume(input, read_options);
+    if (label_opt->count() > 0 || segment_opt->count() > 0) {
+      params.iso = 0.0;
+      params.inside = InsideSide::Below;
+    }
     printer("read", 1.0);
     timings.push_back({"read", std::chrono::duration<double>(Clock::now() - t0).count()});
 
@@ -247,7 +271,10 @@ int main(int argc, char** argv) {
     timings.push_back({"write", std::chrono::duration<double>(Clock::now() - t0).count()});
     if (!report_path.empty()) {
       outputs.push_back({"report", report_path});
-      const std::string text = report_json(result.report, input, params, outputs, timings, peak_before_write).dump(2) + "\n";
+      nlohmann::json report = report_json(result.report, input, params, outputs, timings, peak_before_write);
+      if (label_opt->count() > 0) report["parameters"]["label"] = label;
+      if (segment_opt->count() > 0) report["parameters"]["segment"] = segment;
+      const std::string text = report.dump(2) + "\n";
       files.write(report_path, [&](const fs::path& t) { write_file_atomic(t, text); });
     }
     files.commit();
