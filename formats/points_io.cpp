@@ -10,10 +10,10 @@
 #include <optional>
 #include <string>
 
-#include "formats/centreline_io/centreline_codecs.hpp"
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
+#include "formats/markups_json.hpp"
 #include "formats/volume_io/raw_voxels.hpp"
 
 namespace endoproto {
@@ -37,34 +37,13 @@ void add_point(std::vector<Eigen::Vector3d>& out, const Eigen::Vector3d& p, cons
 }
 
 std::vector<Eigen::Vector3d> read_mrk_points(const std::string& bytes, const std::string& where) {
-  centreline_codec::check_json_depth(bytes, where);
-  json root;
-  try {
-    root = json::parse(bytes);
-  } catch (const json::exception& e) {
-    fail(where, "JSON", std::string("not valid JSON: ") + e.what());
-  }
-  if (!root.is_object()) fail(where, "JSON", "expected an object");
-  const auto markups = root.find("markups");
-  if (markups == root.end() || !markups->is_array()) fail(where, "markups", "missing or not an array");
+  const json markups = parse_markups(bytes, where);
   std::vector<Eigen::Vector3d> out;
-  for (std::size_t m = 0; m < markups->size(); ++m) {
-    const json& mk = (*markups)[m];
+  for (std::size_t m = 0; m < markups.size(); ++m) {
+    const json& mk = markups[m];
     const std::string mp = "markups[" + std::to_string(m) + "]";
     if (!mk.is_object()) fail(where, mp, "expected an object");
-    Frame frame = Frame::LPS;  // the schema's default
-    if (const auto cs = mk.find("coordinateSystem"); cs != mk.end()) {
-      const auto f = cs->is_string() ? parse_frame(cs->get<std::string>()) : std::nullopt;
-      if (!f) fail(where, mp + ".coordinateSystem", "expected \"LPS\" or \"RAS\"");
-      frame = *f;
-    }
-    double scale = 1.0;  // to mm
-    if (const auto u = mk.find("coordinateUnits"); u != mk.end()) {
-      const json& name = u->is_array() && !u->empty() ? (*u)[0] : *u;
-      const std::string s = name.is_string() ? name.get<std::string>() : "";
-      if (s == "um") scale = 1e-3;
-      else if (s != "mm") fail(where, mp + ".coordinateUnits", "expected \"mm\" or \"um\"");
-    }
+    const MarkupPlacement placement = markup_placement(mk, where, mp);
     const auto cps = mk.find("controlPoints");
     if (cps == mk.end()) continue;  // the schema's default: no points
     if (!cps->is_array()) fail(where, mp + ".controlPoints", "expected an array");
@@ -78,7 +57,7 @@ std::vector<Eigen::Vector3d> read_mrk_points(const std::string& bytes, const std
       for (std::size_t k = 0; ok && k < 3; ++k) ok = (*pos)[k].is_number();
       if (!ok) fail(where, cpp + ".position", "expected 3 numbers");
       const Eigen::Vector3d p((*pos)[0].get<double>(), (*pos)[1].get<double>(), (*pos)[2].get<double>());
-      add_point(out, convert_point(p * scale, frame, Frame::LPS), where, cpp + ".position");
+      add_point(out, convert_point(p * placement.to_mm, placement.frame, Frame::LPS), where, cpp + ".position");
     }
   }
   return out;

@@ -11,6 +11,7 @@
 #include "formats/centreline_io/centreline_codecs.hpp"
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
+#include "formats/markups_json.hpp"
 
 namespace endoproto::centreline_codec {
 
@@ -69,44 +70,22 @@ void write_mrk(const std::filesystem::path& path, const Centreline& c, Frame fil
 Centreline read_mrk(const std::filesystem::path& path, const CentrelineReadOptions& options) {
   const std::string where = path.string();
   const std::string bytes = read_file_bytes(path, options.limits.max_bytes);
-  check_json_depth(bytes, where);
-  json root;
-  try {
-    root = json::parse(bytes);
-  } catch (const json::exception& e) {
-    fail(where, "JSON", std::string("not valid JSON: ") + e.what());
-  }
-  if (!root.is_object()) fail(where, "JSON", "expected an object");
-  const auto markups = root.find("markups");
-  if (markups == root.end()) fail(where, "markups", "missing");
-  if (!markups->is_array()) fail(where, "markups", "expected an array");
+  const json markups = parse_markups(bytes, where);
 
   const std::int64_t max = options.limits.max_elements;
   std::int64_t total = 0;
   Centreline c;
-  for (std::size_t m = 0; m < markups->size(); ++m) {
-    const json& mk = (*markups)[m];
+  for (std::size_t m = 0; m < markups.size(); ++m) {
+    const json& mk = markups[m];
     const std::string mp = index("markups", m);
     if (!mk.is_object()) fail(where, mp, "expected an object");
     const auto type = mk.find("type");
     if (type == mk.end() || !type->is_string()) fail(where, mp + ".type", "missing or not a string");
     if (type->get<std::string>() != "Curve") continue;
 
-    Frame frame = Frame::LPS;  // the schema's default
-    if (const auto cs = mk.find("coordinateSystem"); cs != mk.end()) {
-      const auto f = cs->is_string() ? parse_frame(cs->get<std::string>()) : std::nullopt;
-      if (!f) fail(where, mp + ".coordinateSystem", "expected \"LPS\" or \"RAS\"");
-      frame = *f;
-    }
-    double scale = 1.0;  // to mm
-    if (const auto u = mk.find("coordinateUnits"); u != mk.end()) {
-      const json& name = u->is_array() && !u->empty() ? (*u)[0] : *u;
-      const std::string s = name.is_string() ? name.get<std::string>() : "";
-      if (s == "um")
-        scale = 1e-3;
-      else if (s != "mm")
-        fail(where, mp + ".coordinateUnits", "expected \"mm\" or \"um\"");
-    }
+    const MarkupPlacement placement = markup_placement(mk, where, mp);
+    const Frame frame = placement.frame;
+    const double scale = placement.to_mm;
     const auto cps = mk.find("controlPoints");
     if (cps == mk.end() || !cps->is_array()) fail(where, mp + ".controlPoints", "missing or not an array");
     total += static_cast<std::int64_t>(cps->size());

@@ -65,9 +65,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
   app.add_option("--source", source_text,
-                 std::string("Source point: ") + endoproto::cli::kPointsForms + " of one point; default: widest opening");
+                 std::string("Source point, ") + endoproto::cli::kPointForms + "; default: widest opening");
   app.add_option("--targets", targets_text,
-                 std::string("Target points: ") + endoproto::cli::kPointsForms + "; default: every other end found");
+                 std::string("Target points, ") + endoproto::cli::kPointsForms + "; default: every other end found");
   app.add_option("--step", options.step_mm, "Spacing of the output points (mm)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

@@ -15,8 +15,9 @@
 
 namespace endoproto::cli {
 
-// Help text of a points option: what it accepts, with units and frame.
-inline constexpr const char* kPointsForms = "X,Y,Z or X,Y,Z;X,Y,Z;... (LPS mm), or a .mrk.json/.csv/.fcsv file";
+// Help texts of a one-point and a several-points option: what they accept, units and frame.
+inline constexpr const char* kPointForms = "X,Y,Z (LPS mm) or a .mrk.json/.csv/.fcsv file of one point";
+inline constexpr const char* kPointsForms = "X,Y,Z;X,Y,Z;... (LPS mm) or a .mrk.json/.csv/.fcsv file";
 
 // Every point `text` gives for `option` (see above): at least one.
 std::vector<Eigen::Vector3d> parse_points(std::string_view option, const std::string& text);

@@ -153,8 +153,8 @@ int main(int argc, char** argv) {
                  "below (a level set, negative inside, with --iso 0)")
       ->check(CLI::IsMember({"above", "below"}, CLI::ignore_case))
       ->capture_default_str();
-  app.add_option("--seed", seed_text, std::string("Keep the component holding this point: ") + cli::kPointsForms +
-                                          " of one point (default: the largest)");
+  app.add_option("--seed", seed_text, std::string("Keep the component holding this point, ") + cli::kPointForms +
+                                          " (default: the largest)");
   app.add_option("--mask", mask_path, "Output lumen mask, uint8 0/1 on the scan grid (.nrrd .mha .nii .nii.gz)");
   app.add_option("--smooth", smooth, "Gaussian pre-smoothing sigma, mm (0 = none)")->capture_default_str();
   app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing)");
@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
   std::string segment;
   auto* label_opt = app.add_option("--label", label,
                                    "The input is an integer label map (nnU-Net, TotalSegmentator): take label N, "
-                                   "its surface smoothed within its voxels; the grid covers its box + 8 voxels");
+                                   "its surface smoothed within its voxels; the grid and mask cover its box + 8 voxels");
   auto* segment_opt = app.add_option("--segment", segment,
                                      "The input is a 3D Slicer .seg.nrrd: take the segment of this name, as --label");
   for (auto* o : {label_opt, segment_opt})

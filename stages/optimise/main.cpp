@@ -94,7 +94,7 @@ int main(int argc, char** argv) {
   auto* tb = app.add_option("--target-branch", target_branch,
                             "Target: the end of this branch (index); default: the end farthest from the source");
   auto* tp = app.add_option("--target", target_text, std::string("Target: the centreline point nearest this point, ") +
-                                                               endoproto::cli::kPointsForms + " of one point");
+                                                               endoproto::cli::kPointForms);
   tb->excludes(tp);
   app.add_option("--target-tolerance", target.max_point_offset_mm,
                  "A --target farther than this from the centreline is refused (mm)")

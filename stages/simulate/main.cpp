@@ -108,8 +108,8 @@ int main(int argc, char** argv) {
                  "posterior: 0,9.81,0); default none");
   auto* depth_opt = app.add_option("--depth", depth, "Stop when the insertion reaches this depth, mm");
   auto* target_opt = app.add_option("--target", target,
-                                    std::string("Target point in the lumen, ") + endoproto::cli::kPointsForms +
-                                        " of one point: the run stops when the head's tip comes "
+                                    std::string("Target point in the lumen, ") + endoproto::cli::kPointForms +
+                                        ": the run stops when the head's tip comes "
                                     "within --target-radius of it, and follow plans along the centreline to it");
   std::optional<double> target_radius;
   app.add_option("--target-radius", target_radius,

@@ -26,6 +26,8 @@
 #include "formats/chain_design.hpp"
 #include "formats/error.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
+#include "formats/points_io.hpp"
+#include "formats/slicer_segmentation.hpp"
 #include "formats/trajectory_io.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "formats/vtk/polydata.hpp"
@@ -52,7 +54,7 @@ inline const std::vector<std::string>& target_names() {
       "metaimage",      "nifti",          "nrrd",           "slices",       "dicom",
       "stl",            "ply",            "obj",            "vtp",          "vtp_mesh",
       "vtp_centreline", "centreline_csv", "centreline_json", "centreline_mrk", "chain_design",
-      "trajectory_csv"};
+      "trajectory_csv", "points_mrk",     "points_csv",     "seg_nrrd"};
   return names;
 }
 
@@ -191,6 +193,22 @@ inline void read_as(const std::string& target, std::string_view bytes, fs::path&
     write_input(named, bytes);
     const ChainTrajectory trajectory = read_trajectory_csv(named);
     check_result([&] { validate_trajectory(trajectory, "fuzz"); });
+  } else if (target == "points_mrk" || target == "points_csv") {
+    named = dir / (target == "points_mrk" ? "points.mrk.json" : "points.csv");
+    write_input(named, bytes);
+    const std::vector<Eigen::Vector3d> points = read_points(named);
+    if (points.empty()) throw ContractBroken("read_points returned no point");
+    for (const auto& p : points)
+      if (!p.allFinite()) throw ContractBroken("read_points returned a non-finite point");
+  } else if (target == "seg_nrrd") {
+    named = dir / "input.seg.nrrd";
+    write_input(named, bytes);
+    const LabelSegmentation s = read_slicer_segmentation(named);
+    for (const Volume& layer : s.layers) check_volume(layer);
+    for (const SegmentInfo& seg : s.segments)
+      if (seg.layer < 0 || seg.layer >= static_cast<int>(s.layers.size()) || seg.name.empty())
+        throw ContractBroken("read_slicer_segmentation returned segment '" + seg.name + "' on layer " +
+                             std::to_string(seg.layer) + " of " + std::to_string(s.layers.size()));
   } else {
     throw std::invalid_argument("unknown fuzz target '" + target + "'");
   }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <set>
 
 #include "devoxelise_test_support.hpp"
+#include "formats/distance_grid.hpp"
 #include "formats/error.hpp"
 #include "formats/slicer_segmentation.hpp"
 #include "formats/volume_io/volume_io.hpp"
@@ -352,4 +354,43 @@ TEST_F(DevoxeliseLabelsCli, LabelAndSegmentFlags) {
   // Flags that make no sense with a segmentation are usage errors.
   EXPECT_EQ(run((dir_ / "labels.nii.gz").string() + " --label 3 --iso 100" + outs()).exit_code, 2);
   EXPECT_EQ(run((dir_ / "s.seg.nrrd").string() + " --segment ball --label 3" + outs()).exit_code, 2);
+}
+
+// Real data: the mask of VMTK's final level set of the aorta angiogram (its voxels below zero,
+// 0.88 x 0.88 x 1.5 mm) through --label's route, against VMTK's own sub-voxel surface (the level
+// set's zero, distance estimated as phi / |grad phi| by trilinear sampling). Tolerances: enclosed
+// volume within 3 % of the mask's; the wall closer to VMTK's surface on average than the
+// staircase of the same mask is, and within a sixth of the finest spacing (0.15 mm). Measured:
+// -1.0 % of the mask, 0.091 mm (the staircase: 0.238 mm).
+TEST(MaskLevelSet, VmtkAortaMaskAgainstVmtkSurface) {
+  const fs::path data = fs::path(ENDOPROTO_SHARED_DATA) / "vmtk-aorta" / "aorta-final-levelset.mha";
+  if (!fs::exists(data)) {
+    if (std::getenv("CI")) ADD_FAILURE() << "real data missing under CI: " << data;
+    GTEST_SKIP() << "no " << data;
+  }
+  const Volume level_set = read_volume(data);
+  Volume mask = make_volume(level_set.geometry, PixelType::UInt8);
+  for (std::int64_t n = 0; n < level_set.voxel_count(); ++n) mask.as<std::uint8_t>()[n] = level_set.as<float>()[n] < 0;
+  DistanceGrid vmtk{level_set.geometry, level_set.as<float>()};
+  const auto distance_to_vmtk = [&](const SurfaceMesh& m) {
+    double sum = 0;
+    const std::vector<Vector3d> wall = wall_vertices(m);
+    for (const auto& v : wall) {
+      const DistanceSample s = vmtk.sample(v);
+      sum += std::abs(s.distance_mm) / std::max(1e-6, s.gradient.norm());
+    }
+    return sum / static_cast<double>(wall.size());
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  const MaskSurface s = smooth_surface(mask);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double ours = distance_to_vmtk(s.result.mesh);
+  const double stairs = distance_to_vmtk(staircase_surface(mask).mesh);
+  std::printf("aorta mask: %lld voxels, enclosed %.0f mm^3 (mask %.0f); mean distance to VMTK's surface %.3f mm "
+              "(staircase %.3f); %.2f s\n",
+              static_cast<long long>(count_set(mask)), s.result.report.mesh.enclosed_volume_mm3, s.mask_volume_mm3, ours,
+              stairs, seconds);
+  EXPECT_NEAR(s.result.report.mesh.enclosed_volume_mm3, s.mask_volume_mm3, 0.03 * s.mask_volume_mm3);
+  EXPECT_LT(ours, stairs);
+  EXPECT_LT(ours, 0.15);
 }
