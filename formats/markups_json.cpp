@@ -38,4 +38,14 @@ MarkupPlacement markup_placement(const json& mk, const std::string& where, const
   return p;
 }
 
+std::optional<Eigen::Vector3d> control_point_position(const json& cp, const std::string& where, const std::string& path) {
+  if (!cp.is_object()) fail(where, path, "expected an object");
+  if (cp.value("positionStatus", json("defined")) == "undefined") return std::nullopt;
+  const auto pos = cp.find("position");
+  bool ok = pos != cp.end() && pos->is_array() && pos->size() == 3;
+  for (std::size_t k = 0; ok && k < 3; ++k) ok = (*pos)[k].is_number();
+  if (!ok) fail(where, path + ".position", "expected 3 numbers");
+  return Eigen::Vector3d((*pos)[0].get<double>(), (*pos)[1].get<double>(), (*pos)[2].get<double>());
+}
+
 }  // namespace endoproto

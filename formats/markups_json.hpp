@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -23,5 +25,11 @@ struct MarkupPlacement {
   double to_mm = 1.0;
 };
 MarkupPlacement markup_placement(const nlohmann::json& markup, const std::string& where, const std::string& path);
+
+// A control point's position in the file's frame and unit, or nullopt when its positionStatus is
+// "undefined" (Slicer's placeholder). FormatError(where, path or path + ".position") when it is
+// not an object or its position not 3 numbers.
+std::optional<Eigen::Vector3d> control_point_position(const nlohmann::json& cp, const std::string& where,
+                                                      const std::string& path);
 
 }  // namespace endoproto

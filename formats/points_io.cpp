@@ -50,14 +50,8 @@ std::vector<Eigen::Vector3d> read_mrk_points(const std::string& bytes, const std
     for (std::size_t i = 0; i < cps->size(); ++i) {
       const json& cp = (*cps)[i];
       const std::string cpp = mp + ".controlPoints[" + std::to_string(i) + "]";
-      if (!cp.is_object()) fail(where, cpp, "expected an object");
-      if (cp.value("positionStatus", json("defined")) == "undefined") continue;
-      const auto pos = cp.find("position");
-      bool ok = pos != cp.end() && pos->is_array() && pos->size() == 3;
-      for (std::size_t k = 0; ok && k < 3; ++k) ok = (*pos)[k].is_number();
-      if (!ok) fail(where, cpp + ".position", "expected 3 numbers");
-      const Eigen::Vector3d p((*pos)[0].get<double>(), (*pos)[1].get<double>(), (*pos)[2].get<double>());
-      add_point(out, convert_point(p * placement.to_mm, placement.frame, Frame::LPS), where, cpp + ".position");
+      if (const auto p = control_point_position(cp, where, cpp))
+        add_point(out, convert_point(*p * placement.to_mm, placement.frame, Frame::LPS), where, cpp + ".position");
     }
   }
   return out;

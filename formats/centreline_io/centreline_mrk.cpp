@@ -105,14 +105,10 @@ Centreline read_mrk(const std::filesystem::path& path, const CentrelineReadOptio
     for (std::size_t i = 0; i < cps->size(); ++i) {
       const json& cp = (*cps)[i];
       const std::string cpp = index(mp + ".controlPoints", i);
-      if (!cp.is_object()) fail(where, cpp, "expected an object");
-      if (cp.value("positionStatus", json("defined")) == "undefined") continue;
-      const auto pos = cp.find("position");
-      bool ok = pos != cp.end() && pos->is_array() && pos->size() == 3;
-      for (std::size_t k = 0; ok && k < 3; ++k) ok = (*pos)[k].is_number();
-      if (!ok) fail(where, cpp + ".position", "expected 3 numbers");
+      const auto position = control_point_position(cp, where, cpp);
+      if (!position) continue;
       CentrelinePoint p;
-      p.position_mm = Eigen::Vector3d((*pos)[0].get<double>(), (*pos)[1].get<double>(), (*pos)[2].get<double>()) * scale;
+      p.position_mm = *position * scale;
       if (radii) {
         const json& r = (*radii)[i];
         if (!r.is_number()) fail(where, mp + ".measurements.Radius.controlPointValues[" + std::to_string(i) + "]", "expected a number");
