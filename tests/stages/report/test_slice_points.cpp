@@ -2,8 +2,13 @@
 // known exactly.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
+#include "formats/error.hpp"
 #include "stages/report/slice_points.hpp"
 
 using namespace endoproto;
@@ -71,4 +76,21 @@ TEST(SlicePoints, RefusesBadItemsNamingThem) {
   }
   EXPECT_THROW(resolve_points("source", nullptr, "--points"), std::invalid_argument);
   EXPECT_EQ(resolve_points("1,2,3", nullptr, "--points").size(), 1u);
+}
+
+// Truth: the points written (a markups file in RAS, read back in LPS), in file order among the
+// typed ones; a file that cannot be read is a FormatError naming it.
+TEST(SlicePoints, EntriesFromPointsFiles) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("slice-points-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string mrk = (dir / "p.mrk.json").string();
+  std::ofstream(mrk) << "{\"markups\": [{\"type\": \"Fiducial\", \"coordinateSystem\": \"RAS\", \"controlPoints\": "
+                        "[{\"position\": [1, 2, 3]}, {\"position\": [-4, 5, 6]}]}]}";
+  const auto pts = resolve_points("0,0,1;" + mrk, nullptr, "--points");
+  ASSERT_EQ(pts.size(), 3u);
+  EXPECT_EQ(pts[1].spec, mrk + "[0]");
+  EXPECT_EQ(pts[1].position_mm, Eigen::Vector3d(-1, -2, 3));
+  EXPECT_EQ(pts[2].position_mm, Eigen::Vector3d(4, -5, 6));
+  EXPECT_THROW(resolve_points((dir / "absent.csv").string(), nullptr, "--points"), FormatError);
+  std::filesystem::remove_all(dir);
 }
