@@ -104,7 +104,8 @@ Volume mask_level_set(const Volume& mask, const MaskLevelSetOptions& options, co
   // volume instead of 1.2 %).
   const float half = static_cast<float>(0.5 * s_min);
   for (float& x : phi) x -= x > 0 ? half : -half;
-  const Band band = band_voxels(phi, g, static_cast<float>(options.band_voxels * s_max));
+  const double s_mean = std::cbrt(g.spacing_mm.prod());
+  const Band band = band_voxels(phi, g, static_cast<float>(options.band_voxels * s_mean));
 
   // Projected gradient descent on E = 1/2 |L phi|^2 (L the discrete Laplacian): each step is the
   // pair phi + lambda L phi, then minus lambda L of that, which is phi - lambda^2 L^2 phi exactly

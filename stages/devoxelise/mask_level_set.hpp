@@ -26,9 +26,10 @@
 namespace endoproto {
 
 struct MaskLevelSetOptions {
-  int iterations = 300;           // gradient steps
+  int iterations = 150;           // gradient steps
   double margin_fraction = 0.05;  // the constraint margin, as a fraction of the smallest spacing
-  int band_voxels = 4;            // voxels updated: |signed distance| <= this many coarse spacings
+  int band_voxels = 6;            // voxels updated: |signed distance| <= this many mean spacings
+                                  // (the cube root of the voxel volume)
   int margin_voxels = 8;          // crop margin around the mask's bounding box
   int threads = 0;              // 0: all cores
 };

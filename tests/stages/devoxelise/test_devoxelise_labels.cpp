@@ -116,8 +116,8 @@ DevoxeliseResult staircase_surface(const Volume& mask) {
 // voxel volume and within 3 % of the analytic volume; the wall within 0.1 mm of the truth on
 // average (a sixth of the finer spacing) and 0.5 mm at worst; the face normals within 5 degrees
 // of the truth on average and 10 degrees for 95 % of the faces, where the staircase of the same
-// mask is off by more than 20 degrees on average. Measured: ball -1.2 % of the mask, 0.04 mm,
-// 3.0 degrees (staircase 23); tube -0.2 %, 0.03 mm, 3.1 degrees.
+// mask is off by more than 20 degrees on average. Measured: ball -1.3 % of the mask, 0.04 mm,
+// 3.1 degrees (staircase 23); tube -0.5 %, 0.03 mm, 3.1 degrees.
 TEST(MaskLevelSet, BallAndTubeMasksGiveSmoothSurfacesOfTheirVolume) {
   const ImageGeometry g = make_geometry(36, 36, 24, Vector3d(0.6, 0.6, 1.0), Vector3d(-10.3, -10.1, -11.7));
   const Vector3d c(0.23, -0.17, 0.31);
@@ -361,7 +361,7 @@ TEST_F(DevoxeliseLabelsCli, LabelAndSegmentFlags) {
 // set's zero, distance estimated as phi / |grad phi| by trilinear sampling). Tolerances: enclosed
 // volume within 3 % of the mask's; the wall closer to VMTK's surface on average than the
 // staircase of the same mask is, and within a sixth of the finest spacing (0.15 mm). Measured:
-// -1.0 % of the mask, 0.091 mm (the staircase: 0.238 mm).
+// -0.9 % of the mask, 0.090 mm (the staircase: 0.238 mm).
 TEST(MaskLevelSet, VmtkAortaMaskAgainstVmtkSurface) {
   const fs::path data = fs::path(ENDOPROTO_SHARED_DATA) / "vmtk-aorta" / "aorta-final-levelset.mha";
   if (!fs::exists(data)) {
