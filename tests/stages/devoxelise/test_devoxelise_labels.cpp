@@ -17,6 +17,7 @@
 #include "formats/error.hpp"
 #include "formats/slicer_segmentation.hpp"
 #include "formats/volume_io/volume_io.hpp"
+#include "formats/zlib_codec.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
 #include "stages/devoxelise/label_selection.hpp"
 #include "stages/devoxelise/mask_level_set.hpp"
@@ -193,7 +194,7 @@ struct SegSpec {
   int label;
 };
 void write_seg_nrrd(const fs::path& path, const ImageGeometry& g, const std::vector<Volume>& layers,
-                    const std::vector<SegSpec>& segments) {
+                    const std::vector<SegSpec>& segments, bool gzip = false) {
   const bool layered = layers.size() > 1;
   std::ostringstream h;
   h << "NRRD0004\n# Complete NRRD file format specification at:\n# http://teem.sourceforge.net/nrrd/format.html\n"
@@ -204,7 +205,7 @@ void write_seg_nrrd(const fs::path& path, const ImageGeometry& g, const std::vec
     const Vector3d d = g.direction.col(a) * g.spacing_mm[a];
     h << "(" << d.x() << "," << d.y() << "," << d.z() << ")" << (a < 2 ? " " : "\n");
   }
-  h << "kinds: " << (layered ? "list " : "") << "domain domain domain\nencoding: raw\n"
+  h << "kinds: " << (layered ? "list " : "") << "domain domain domain\nencoding: " << (gzip ? "gzip" : "raw") << "\n"
     << "space origin: (" << g.origin_mm.x() << "," << g.origin_mm.y() << "," << g.origin_mm.z() << ")\n"
     << "Segmentation_ContainedRepresentationNames:=Binary labelmap|Closed surface|\n"
     << "Segmentation_MasterRepresentation:=Binary labelmap\n"
@@ -223,7 +224,7 @@ void write_seg_nrrd(const fs::path& path, const ImageGeometry& g, const std::vec
   std::string data;
   for (std::int64_t n = 0; n < g.voxel_count(); ++n)
     for (const Volume& l : layers) data.push_back(static_cast<char>(l.as<std::uint8_t>()[static_cast<size_t>(n)]));
-  std::ofstream(path, std::ios::binary) << h.str() << data;
+  std::ofstream(path, std::ios::binary) << h.str() << (gzip ? deflate_gzip(data) : data);
 }
 
 }  // namespace
@@ -256,8 +257,8 @@ TEST(SlicerSegmentation, ReadsSegmentsOfThe3dAnd4dLayouts) {
     EXPECT_EQ(segment_mask(s, "ball", "flat").as<std::uint8_t>(), ball_mask.as<std::uint8_t>());
     EXPECT_EQ(count_set(segment_mask(s, "tube", "flat")), tube_only);
   }
-  {  // 4D: overlapping segments on two layers.
-    write_seg_nrrd(dir / "layers.seg.nrrd", g, {ball_mask, tube_mask}, {{"ball", 0, 1}, {"tube", 1, 1}});
+  {  // 4D: overlapping segments on two layers, gzip-compressed as Slicer writes by default.
+    write_seg_nrrd(dir / "layers.seg.nrrd", g, {ball_mask, tube_mask}, {{"ball", 0, 1}, {"tube", 1, 1}}, true);
     const LabelSegmentation s = read_slicer_segmentation(dir / "layers.seg.nrrd");
     ASSERT_EQ(s.layers.size(), 2u);
     EXPECT_TRUE(s.layers[1].geometry.same_grid(g, 1e-12));
