@@ -23,8 +23,8 @@ $(error no case file $(CASE_FILE): choose CASE among $(basename $(notdir $(wildc
 endif
 include $(CASE_FILE)
 
-# Seeds (samples/cases/README.md): a CSV of x,y,z (LPS mm) whose points go to the seeded
-# segmentation as --seeds 'X,Y,Z;...', the first and last the centreline's source and target.
+# Seeds (samples/cases/README.md): a CSV of x,y,z (LPS mm) given to the seeded segmentation
+# (--seeds FILE); its first and last points are the centreline's source and target.
 SEEDS ?=
 ifneq ($(SEEDS),)
 ifeq ($(wildcard $(SEEDS)),)
@@ -32,7 +32,7 @@ $(error case $(CASE): seeds file $(SEEDS) is missing)
 endif
 SEED_POINTS := $(shell awk -F, '$$1 ~ /^ *[-+.0-9]/ {gsub(/[ \t\r]/, ""); printf "%s%s,%s,%s", s, $$1, $$2, $$3; s = ";"}' $(SEEDS))
 CENTRELINE_ARGS ?= --source=$(firstword $(subst ;, ,$(SEED_POINTS))) --targets='$(lastword $(subst ;, ,$(SEED_POINTS)))'
-SEEDS_ARG := --seeds='$(SEED_POINTS)'
+SEEDS_ARG := --seeds=$(SEEDS)
 endif
 
 # Defaults of the case variables (samples/cases/README.md).

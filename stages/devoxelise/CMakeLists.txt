@@ -17,6 +17,8 @@ add_library(endoproto_devoxelise STATIC
   devoxelise.cpp
   winding_number.cpp
   surface_distance.cpp
+  label_selection.cpp
+  mask_level_set.cpp
   $<TARGET_OBJECTS:endoproto_devoxelise_cgal>)
 target_include_directories(endoproto_devoxelise PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_devoxelise

@@ -19,11 +19,15 @@
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
+#include "formats/slicer_segmentation.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
 #include "stages/devoxelise/model_input.hpp"
+#include "stages/devoxelise/label_selection.hpp"
+#include "stages/devoxelise/mask_level_set.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -35,15 +39,6 @@ namespace {
 Eigen::Vector3d parse_xyz(const std::string& text, const char* option) {
   const auto v = cli::parse_triple<double, std::runtime_error>(option, text, cli::expected_triple("three numbers X,Y,Z"));
   return {v[0], v[1], v[2]};
-}
-
-// 'X,Y,Z;X,Y,Z;...' (LPS mm), for --seeds.
-std::vector<Eigen::Vector3d> parse_points(const std::string& text, const char* option) {
-  std::vector<Eigen::Vector3d> out;
-  std::stringstream in(text);
-  for (std::string item; std::getline(in, item, ';');)
-    if (item.find_first_not_of(" \t") != std::string::npos) out.push_back(parse_xyz(item, option));
-  return out;
 }
 
 void require_extension(const std::string& path, const char* option, const std::set<std::string>& allowed) {
@@ -170,11 +165,12 @@ int main(int argc, char** argv) {
                  "below (a level set, negative inside, with --iso 0)")
       ->check(CLI::IsMember({"above", "below"}, CLI::ignore_case))
       ->capture_default_str();
-  app.add_option("--seed", seed_text, "X,Y,Z in mm (LPS): keep the component holding this point (default: the largest)");
-  std::string seeds_text, window_text;
+  app.add_option("--seed", seed_text, std::string("Keep the component holding this point, ") + cli::kPointForms +
+                                          " (default: the largest)");
+    std::string seeds_text, window_text;
   auto* seeds_opt = app.add_option("--seeds", seeds_text,
-                                   "'X,Y,Z;X,Y,Z;...' in mm (LPS): two or more points in the lumen, the first at the "
-                                   "source; segments the duct joining them (excludes --iso, --otsu, --seed)");
+                                   std::string("Two or more points in the lumen, the first at the source, ") + cli::kPointsForms +
+                                       ": segments the duct joining them (excludes --iso, --otsu, --seed)");
   seeds_opt->excludes(iso_opt)->excludes(otsu_opt);
   app.add_option("--window", window_text, "LO,HI in the scan's intensity units: the seeded core window (default: from the seeds' neighbourhoods)")
       ->needs(seeds_opt);
@@ -194,6 +190,17 @@ int main(int argc, char** argv) {
   app.add_option("--slice-spacing", slice_spacing_text, "SX,SY,SZ in mm for slice folders, which carry no geometry");
   std::string series;
   cli::add_series_flag(app, series);
+  std::int64_t label = 0;
+  std::string segment;
+  auto* label_opt = app.add_option("--label", label,
+                                   "The input is an integer label map (nnU-Net, TotalSegmentator): take label N, "
+                                   "its surface smoothed within its voxels; the grid and mask cover its box + 8 voxels");
+  auto* segment_opt = app.add_option("--segment", segment,
+                                     "The input is a 3D Slicer .seg.nrrd: take the segment of this name, as --label");
+  for (auto* o : {label_opt, segment_opt})
+    o->excludes(iso_opt)->excludes(otsu_opt)->excludes("--inside")->excludes("--smooth");
+  label_opt->excludes(segment_opt);
+  for (auto* o : {label_opt, segment_opt}) o->excludes(seeds_opt);
   cli::CommonFlags common;
   cli::add_common_flags(app, common);
   return cli::run(app, argc, argv, [&]() -> int {
@@ -236,10 +243,10 @@ int main(int argc, char** argv) {
     DevoxeliseParams params;
     if (iso_opt->count() > 0) params.iso = iso;
     params.inside = (inside == "below" || inside == "BELOW") ? InsideSide::Below : InsideSide::Above;
-    if (!seed_text.empty()) params.seed_mm = parse_xyz(seed_text, "--seed");
+        if (!seed_text.empty()) params.seed_mm = cli::parse_point("--seed", seed_text);
     if (!seeds_text.empty()) {
       if (params.seed_mm) throw cli::UsageError("--seeds excludes --seed");
-      params.seeds_mm = parse_points(seeds_text, "--seeds");
+      params.seeds_mm = cli::parse_points("--seeds", seeds_text);
       if (params.seeds_mm.size() < 2) fail(input, "--seeds", "needs two or more points X,Y,Z;X,Y,Z, got '" + seeds_text + "'");
     }
     if (!window_text.empty()) {
@@ -262,7 +269,18 @@ int main(int argc, char** argv) {
     std::vector<StepTime> timings;
     auto t0 = Clock::now();
     printer("read", 0.0);
-    Volume volume = read_volume(input, read_options);
+    // An existing segmentation: the structure's mask becomes a smooth level set, negative inside.
+    Volume volume;
+    if (label_opt->count() > 0)
+      volume = mask_level_set(label_mask(read_volume(input, read_options), label, input), {.threads = threads}, input);
+    else if (segment_opt->count() > 0)
+      volume = mask_level_set(segment_mask(read_slicer_segmentation(input), segment, input), {.threads = threads}, input);
+    else
+      volume = read_volume(input, read_options);
+    if (label_opt->count() > 0 || segment_opt->count() > 0) {
+      params.iso = 0.0;
+      params.inside = InsideSide::Below;
+    }
     printer("read", 1.0);
     timings.push_back({"read", std::chrono::duration<double>(Clock::now() - t0).count()});
 
@@ -306,7 +324,10 @@ int main(int argc, char** argv) {
     timings.push_back({"write", std::chrono::duration<double>(Clock::now() - t0).count()});
     if (!report_path.empty()) {
       outputs.push_back({"report", report_path});
-      const std::string text = report_json(result.report, input, params, outputs, timings, peak_before_write).dump(2) + "\n";
+      nlohmann::json report = report_json(result.report, input, params, outputs, timings, peak_before_write);
+      if (label_opt->count() > 0) report["parameters"]["label"] = label;
+      if (segment_opt->count() > 0) report["parameters"]["segment"] = segment;
+      const std::string text = report.dump(2) + "\n";
       files.write(report_path, [&](const fs::path& t) { write_file_atomic(t, text); });
     }
     files.commit();
