@@ -225,10 +225,10 @@ int main(int argc, char** argv) {
 
     if (is_mesh_path(input)) {
       if (iso_opt->count() || otsu || app.count("--inside") || !seed_text.empty() || !seeds_text.empty() ||
-          !window_text.empty() || !series.empty() || app.count("--smooth") || cleanup || remesh > 0.0 ||
-          !slice_spacing_text.empty())
-        throw cli::UsageError("--iso, --otsu, --inside, --seed, --seeds, --window, --series, --smooth, --cleanup, "
-                              "--remesh and --slice-spacing apply to a scan, not to a surface model");
+          !window_text.empty() || !series.empty() || label_opt->count() || segment_opt->count() ||
+          app.count("--smooth") || cleanup || remesh > 0.0 || !slice_spacing_text.empty())
+        throw cli::UsageError("--iso, --otsu, --inside, --seed, --seeds, --window, --series, --label, --segment, "
+                              "--smooth, --cleanup, --remesh and --slice-spacing apply to a scan, not to a surface model");
       if (app.count("--grid-spacing") == 0) throw cli::UsageError("--grid-spacing: required for a surface model");
       ModelRun run{input, mesh_path, grid_path, mask_path, report_path, *parse_frame(input_frame), *parse_frame(frame),
                    input_unit, compress, {}};
