@@ -168,7 +168,8 @@ void finish_path_ends(const DistanceGrid& grid, const DuctEnd& source, std::vect
 
 // Step 6: junctions slid to where each child leaves its parent's line, leaves shorter than
 // max(min_branch_length_mm, 2 junction radii) pruned, forks bridged (junction_point on both
-// lines), and inner points outside the lumen moved into it.
+// lines; a fork of branches side by side placed where their own distance ridges part), and inner
+// points outside the lumen moved into it.
 void build_junctions(const DistanceGrid& grid, double min_branch_length_mm, std::vector<EndRecord>& targets,
                      std::vector<Path>& paths, CentrelineReport& report);
 
