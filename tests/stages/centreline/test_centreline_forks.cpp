@@ -34,6 +34,7 @@ double to_axis(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::
 
 struct Fork {
   double r_trunk, r_thick, a_thick_deg, r_thin, a_thin_deg;
+  double noise_mm = 0.0;  // white noise on the distance (and a 0.05 mm ripple), when > 0
 };
 
 struct ForkFigures {
@@ -62,7 +63,8 @@ ForkFigures measure_fork(const Fork& f) {
   s.size = {static_cast<std::int64_t>(std::ceil((x_hi - x_lo) / 0.5)) + 1,
             static_cast<std::int64_t>(std::ceil((2.0 * f.r_trunk + 3.0) / 0.5)) + 1, 93};
   s.centre_mm = {0.5 * (x_lo + x_hi), 0.0, 11.0};
-  const DistanceGrid grid = testing::make_grid(s, {trunk, thick, thin}, 1.5);
+  DistanceGrid grid = testing::make_grid(s, {trunk, thick, thin}, 1.5);
+  if (f.noise_mm > 0.0) testing::perturb(grid, f.noise_mm, 0.05, 7);
   const CentrelineResult r = extract_centreline(grid);
   const Centreline& cl = r.centreline;
 
@@ -124,9 +126,9 @@ ForkFigures measure_fork(const Fork& f) {
 // thin radius beyond where the thin tube's axis becomes medial.
 void check_fork(const Fork& f) {
   const ForkFigures m = measure_fork(f);
-  std::printf("fork %.1f/%.1f@%.0f/%.1f@%.0f: thin off %.2f mm (%.2f r), thick off %.2f mm, fork off %.2f mm at z %.1f "
+  std::printf("fork %.1f/%.1f@%.0f/%.1f@%.0f noise %.2f: thin off %.2f mm (%.2f r), thick off %.2f mm, fork off %.2f mm at z %.1f "
               "(thin axis medial from z %.1f), fork's radius %.2f mm below its section's largest\n",
-              f.r_trunk, f.r_thick, f.a_thick_deg, f.r_thin, f.a_thin_deg, m.thin_off_mm, m.thin_off_mm / f.r_thin,
+              f.r_trunk, f.r_thick, f.a_thick_deg, f.r_thin, f.a_thin_deg, f.noise_mm, m.thin_off_mm, m.thin_off_mm / f.r_thin,
               m.thick_off_mm, m.fork_off_mm, m.fork_z_mm, m.thin_medial_z_mm,
               m.fork_depth_deficit_mm);
   EXPECT_LE(m.thin_off_mm, 0.25 * f.r_thin);
@@ -146,6 +148,12 @@ TEST(CentrelineForks, BothBranchesLeaningAwayFromTheTrunk) {
 
 TEST(CentrelineForks, EqualishBranchesAtANarrowAngle) {
   check_fork({4.0, 3.5, 10.0, 3.0, -10.0});
+}
+
+TEST(CentrelineForks, SideBySideOnANoisyGrid) {
+  // 0.1 mm of noise per voxel: the ridges are traced on a distance map that is no cone.
+  check_fork({5.0, 4.5, 0.0, 3.1, -15.0, 0.1});
+  check_fork({4.0, 3.5, 10.0, 3.0, -10.0, 0.1});
 }
 
 TEST(CentrelineForks, AWideForkStaysOnTheMedialAxis) {
