@@ -15,6 +15,11 @@ void ChainTrajectory::append(double t_s, double insertion, const double* angles_
   contact_force_N.insert(contact_force_N.end(), forces_N, forces_N + links);
 }
 
+void ChainTrajectory::append_wall(const double* offset_mm, double radius_scale) {
+  wall_offset_mm.insert(wall_offset_mm.end(), offset_mm, offset_mm + 3);
+  wall_radius_scale.push_back(radius_scale);
+}
+
 void validate_trajectory(const ChainTrajectory& t, std::string_view where) {
   if (t.links < 1) fail(where, "links", "must be at least 1 (got " + std::to_string(t.links) + ")");
   const std::size_t n = t.time_s.size(), N = static_cast<std::size_t>(t.links);
@@ -25,6 +30,15 @@ void validate_trajectory(const ChainTrajectory& t, std::string_view where) {
   size_check("insertion_mm", t.insertion_mm.size(), n);
   size_check("joint_angle_deg", t.joint_angle_deg.size(), n * N);
   size_check("contact_force_N", t.contact_force_N.size(), n * N);
+  if (t.moving_wall()) {
+    size_check("wall_offset_mm", t.wall_offset_mm.size(), 3 * n);
+    size_check("wall_radius_scale", t.wall_radius_scale.size(), n);
+    for (std::size_t i = 0; i < 3 * n; ++i)
+      if (!std::isfinite(t.wall_offset_mm[i])) fail(where, "wall_offset_mm[" + std::to_string(i / 3) + "]", "not finite");
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(std::isfinite(t.wall_radius_scale[i]) && t.wall_radius_scale[i] > -1.0))
+        fail(where, "wall_radius_scale[" + std::to_string(i) + "]", "must be finite and above -1");
+  }
   for (std::size_t i = 0; i < n; ++i) {
     // Appended piecewise: g++ 12 warns falsely (-Wrestrict) on "[" + std::to_string(i).
     std::string at("[");

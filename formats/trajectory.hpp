@@ -18,6 +18,12 @@ struct ChainTrajectory {
   std::vector<double> insertion_mm;      // samples
   std::vector<double> joint_angle_deg;   // samples x N, sample-major
   std::vector<double> contact_force_N;   // samples x N, sample-major, >= 0
+  // A moving duct (empty when it stands still): per sample, the duct's rigid displacement from
+  // the imaged one (LPS mm, samples x 3) and the scale s of its lumen's radius, R (1 + s), so
+  // that a renderer can place the wall as it was.
+  std::vector<double> wall_offset_mm;
+  std::vector<double> wall_radius_scale;
+  bool moving_wall() const { return !wall_offset_mm.empty() || !wall_radius_scale.empty(); }
 
   std::size_t samples() const { return time_s.size(); }
   double angle_deg(std::size_t sample, int joint) const {  // joint 1..N
@@ -28,6 +34,8 @@ struct ChainTrajectory {
   }
   // Appends one sample; `angles_deg` and `forces_N` hold N values each.
   void append(double t_s, double insertion, const double* angles_deg, const double* forces_N);
+  // The wall of the sample last appended: 3 offsets (mm) and the radius scale.
+  void append_wall(const double* offset_mm, double radius_scale);
 };
 
 // Throws FormatError(where, field, ...) on N < 1, arrays of the wrong size, non-finite values,

@@ -22,6 +22,9 @@ std::string column_name(int col, int links) {
   return "force_" + std::to_string(col - 1 - links) + "_N";
 }
 
+// A moving duct's columns, after the forces (ChainTrajectory::wall_offset_mm, wall_radius_scale).
+constexpr std::string_view kWallColumns[4] = {"wall_dx_mm", "wall_dy_mm", "wall_dz_mm", "wall_radius_scale"};
+
 void put(std::string& out, double v) {
   char buf[32];
   const int n = std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -50,6 +53,12 @@ void write_trajectory_csv(const std::filesystem::path& path, const ChainTrajecto
     if (c) out += ',';
     out += column_name(c, N);
   }
+  const bool wall = t.moving_wall();
+  if (wall)
+    for (std::string_view w : kWallColumns) {
+      out += ',';
+      out += w;
+    }
   out += '\n';
   for (std::size_t i = 0; i < t.samples(); ++i) {
     put(out, t.time_s[i]);
@@ -57,6 +66,11 @@ void write_trajectory_csv(const std::filesystem::path& path, const ChainTrajecto
     put(out, t.insertion_mm[i]);
     for (int j = 1; j <= N; ++j) { out += ','; put(out, t.angle_deg(i, j)); }
     for (int j = 1; j <= N; ++j) { out += ','; put(out, t.force_N(i, j)); }
+    if (wall) {
+      for (int a = 0; a < 3; ++a) { out += ','; put(out, t.wall_offset_mm[3 * i + static_cast<std::size_t>(a)]); }
+      out += ',';
+      put(out, t.wall_radius_scale[i]);
+    }
     out += '\n';
   }
   write_file_atomic(path, out);
@@ -69,7 +83,7 @@ ChainTrajectory read_trajectory_csv(const std::filesystem::path& path, const Rea
   if (!next_line(text, line) || line != kMagic)
     fail(where, "header", "expected the first line \"" + std::string(kMagic) + "\"");
   if (!next_line(text, line)) fail(where, "header", "missing the column names");
-  // Columns: time_s, insertion_mm, then N angles and N forces.
+  // Columns: time_s, insertion_mm, then N angles and N forces (and the wall's four).
   std::vector<std::string_view> names;
   for (std::size_t start = 0;;) {
     const std::size_t comma = line.find(',', start);
@@ -77,11 +91,18 @@ ChainTrajectory read_trajectory_csv(const std::filesystem::path& path, const Rea
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
-  if (names.size() < 4 || names.size() % 2 != 0)
+  // A moving duct's four columns close the row.
+  const bool wall = names.size() >= 8 && names[names.size() - 4] == kWallColumns[0];
+  if (wall)
+    for (std::size_t w = 0; w < 4; ++w)
+      if (names[names.size() - 4 + w] != kWallColumns[w])
+        fail(where, "header", "column " + std::to_string(names.size() - 3 + w) + " must be " + std::string(kWallColumns[w]));
+  const std::size_t chain_cols = names.size() - (wall ? 4 : 0);
+  if (chain_cols < 4 || chain_cols % 2 != 0)
     fail(where, "header", "expected 2 + 2 N columns, got " + std::to_string(names.size()));
   ChainTrajectory t;
-  t.links = static_cast<int>((names.size() - 2) / 2);
-  for (int c = 0; c < static_cast<int>(names.size()); ++c)
+  t.links = static_cast<int>((chain_cols - 2) / 2);
+  for (int c = 0; c < static_cast<int>(chain_cols); ++c)
     if (names[static_cast<std::size_t>(c)] != column_name(c, t.links))
       fail(where, "header", "column " + std::to_string(c + 1) + " must be " + column_name(c, t.links) +
                                 " (got \"" + std::string(names[static_cast<std::size_t>(c)]) + "\")");
@@ -107,11 +128,13 @@ ChainTrajectory read_trajectory_csv(const std::filesystem::path& path, const Rea
       const char* e = b + cell.size();
       const auto r = std::from_chars(b, e, row[c]);
       if (r.ec != std::errc() || r.ptr != e || cell.empty())
-        fail(where, "row " + std::to_string(row_index) + ", " + column_name(static_cast<int>(c), t.links),
+        fail(where, "row " + std::to_string(row_index) + ", " +
+                        (c < chain_cols ? column_name(static_cast<int>(c), t.links) : std::string(kWallColumns[c - chain_cols])),
              "expected a number (got \"" + std::string(cell) + "\")");
       start = comma + 1;
     }
     t.append(row[0], row[1], row.data() + 2, row.data() + 2 + t.links);
+    if (wall) t.append_wall(row.data() + chain_cols, row[chain_cols + 3]);
   }
   validate_trajectory(t, where);
   return t;

@@ -1,6 +1,9 @@
 // ChainTrajectory as CSV: a comment line "# endoproto-chain-trajectory v1", then the header
 //   time_s,insertion_mm,theta_1_deg,...,theta_N_deg,force_1_N,...,force_N_N
-// and one row per sample, numbers written with 17 significant digits (exact round trip).
+// and one row per sample, numbers written with 17 significant digits (exact round trip). A
+// moving duct's trajectory adds four columns at the end of each row,
+//   wall_dx_mm,wall_dy_mm,wall_dz_mm,wall_radius_scale
+// (ChainTrajectory::wall_offset_mm and wall_radius_scale); a still duct's has none.
 #pragma once
 
 #include <filesystem>

@@ -112,3 +112,29 @@ TEST(TrajectoryIo, SizeLimitIsCheckedBeforeReading) {
     EXPECT_NE(std::string(e.what()).find("rows"), std::string::npos) << e.what();
   }
 }
+
+TEST(TrajectoryIo, MovingWallColumnsRoundTripExactly) {
+  ChainTrajectory t = sample_trajectory();
+  for (std::size_t i = 0; i < t.samples(); ++i) {
+    const double o[3] = {0.0, 1.0 / 3.0 * double(i), -8.0 * std::sin(double(i))};
+    t.append_wall(o, 0.08 * std::cos(double(i)));
+  }
+  const fs::path p = scratch("wall.csv");
+  write_trajectory_csv(p, t);
+  const ChainTrajectory r = read_trajectory_csv(p);
+  EXPECT_EQ(r.links, 3);
+  EXPECT_EQ(r.contact_force_N, t.contact_force_N);
+  EXPECT_EQ(r.wall_offset_mm, t.wall_offset_mm);  // 17 digits: exact
+  EXPECT_EQ(r.wall_radius_scale, t.wall_radius_scale);
+  // A still duct's file has no wall columns, and reads back without them.
+  write_trajectory_csv(p, sample_trajectory());
+  EXPECT_FALSE(read_trajectory_csv(p).moving_wall());
+  // A wall column misnamed.
+  write_text(p, "# endoproto-chain-trajectory v1\ntime_s,insertion_mm,theta_1_deg,force_1_N,wall_dx_mm,wall_dy_mm,wall_dz_mm,"
+                "wall_scale\n0,0,0,0,0,0,0,0\n");
+  expect_error(p, "header");
+  // A radius scale at or below -1 collapses the lumen.
+  write_text(p, "# endoproto-chain-trajectory v1\ntime_s,insertion_mm,theta_1_deg,force_1_N,wall_dx_mm,wall_dy_mm,wall_dz_mm,"
+                "wall_radius_scale\n0,0,0,0,0,0,0,-1\n");
+  expect_error(p, "wall_radius_scale[0]");
+}
