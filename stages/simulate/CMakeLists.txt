@@ -4,6 +4,7 @@ add_library(endoproto_simulate STATIC
   dynamics.cpp
   sma_actuator.cpp
   contact.cpp
+  moving_wall.cpp
   model_from_design.cpp
   simulator.cpp
   step_response.cpp

@@ -38,13 +38,15 @@ Vec3 radial_offset(const Vec3& p, const ContactParams& params) {
 // introducer, the bore's play or the way to the entry plane; in the duct, half the grid's
 // distance at the point (the interpolant's slope can exceed 1 near the wall); 0 in contact.
 double add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& grid,
-                       const InteractionPoint& ip, const ContactParams& params, ContactSummary& s) {
+                       const InteractionPoint& ip, const ContactParams& params, ContactSummary& s,
+                       const WallAtTime* wall) {
   const Mat3& R = data.world_R[ip.body];
   const Vec3 p_world = data.world_p[ip.body] + R * ip.local_m;
   const double past = past_entry_m(params, p_world);
   const bool introducer = past < 0.0;
   Vec3 n_out;  // out of the lumen (or the bore), into the wall
   double delta;
+  Vec3 wall_velocity_m_s = Vec3::Zero();  // world; the introducer stands still
   if (introducer) {
     const Vec3 r = radial_offset(p_world, params);
     const double rn = r.norm();
@@ -52,6 +54,21 @@ double add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& g
     if (!(rn > params.introducer_radius_m)) return std::min(params.introducer_radius_m - rn, -past);
     n_out = r / rn;
     delta = rn - params.introducer_radius_m;
+  } else if (wall) {
+    const Vec3 p_mm = p_world * 1000.0;
+    if (params.broad_phase && params.interpolation == GridInterpolation::CatmullRom) {
+      ++s.grid_samples;
+      const double d = wall->wall->broad_distance_mm(wall->state, p_mm) + params.broad_phase_margin_mm;
+      if (d < 0.0) return -1e-3 * d;
+    }
+    ++s.grid_samples;
+    const MovingWall::Sample g = wall->wall->sample(wall->state, p_mm, params.interpolation);
+    if (!(g.distance_mm > 0.0)) return -0.5e-3 * g.distance_mm;
+    const double norm = g.gradient.norm();
+    if (!(norm > 1e-12)) return 0.0;
+    n_out = g.gradient / norm;
+    delta = g.distance_mm * 1e-3;
+    wall_velocity_m_s = g.wall_velocity_mm_s * 1e-3;
   } else {
     // With the broad phase, a point's own trilinear sample, a few times cheaper than the
     // Catmull-Rom one, proves it clear by the same margin as a ring's (most points of a ring
@@ -72,7 +89,8 @@ double add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& g
 
   const Vec6& v = data.v[ip.body];  // body frame, at the body origin
   const Vec3 v_local = v.tail<3>() + v.head<3>().cross(ip.local_m);
-  const Vec3 v_world = R * v_local;
+  Vec3 v_world = R * v_local;
+  if (wall) v_world -= wall_velocity_m_s;  // relative to the wall
   const double delta_dot = n_out.dot(v_world);
 
   double fn = 0.0, dfn_ddelta = 0.0, dfn_ddelta_dot = 0.0;
@@ -137,7 +155,8 @@ double add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& g
 
 void accumulate_contact_forces(const ChainModel& model, ChainData& data, const DistanceGrid& grid,
                                const std::vector<InteractionPoint>& points,
-                               const ContactParams& params, ContactSummary& s, ContactCache* cache) {
+                               const ContactParams& params, ContactSummary& s, ContactCache* cache,
+                               const WallAtTime* wall) {
   s.total_normal_force_N = 0.0;
   s.max_normal_force_N = 0.0;
   s.max_penetration_m = 0.0;
@@ -184,14 +203,18 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
     }
     // A proof worn to half its slack is renewed, so that the clearance stays of the order of
     // the part's real distance to the wall.
+    // In a moving duct, the centre in the displaced duct's frame, where the bound stands still.
+    const Vec3 cw = wall ? Vec3(c - wall->state.offset_mm * 1e-3) : c;
     double slack = -1.0;
-    if (cache && cache->slack_m[k] > 0.0) slack = cache->slack_m[k] - (c - cache->centre_m[k]).norm();
+    if (cache && cache->slack_m[k] > 0.0) slack = cache->slack_m[k] - (cw - cache->centre_m[k]).norm();
     if (!(slack > 0.5 * (cache ? cache->slack_m[k] : 0.0))) {
       ++s.grid_samples;
-      slack = -(grid.distance(c * 1000.0, GridInterpolation::Trilinear) * 1e-3 + rho + margin_m);
+      const double d_mm = wall ? wall->wall->broad_distance_mm(wall->state, c * 1000.0)
+                               : grid.distance(c * 1000.0, GridInterpolation::Trilinear);
+      slack = -(d_mm * 1e-3 + rho + margin_m);
       if (cache) {
         cache->slack_m[k] = slack;
-        cache->centre_m[k] = c;
+        cache->centre_m[k] = cw;
       }
     }
     const double bound = std::max(behind, slack);
@@ -228,9 +251,9 @@ void accumulate_contact_forces(const ChainModel& model, ChainData& data, const D
         continue;
       }
       for (; i < end; ++i)
-        clearance = std::min(clearance, add_point_force(model, data, grid, points[i], params, s));
+        clearance = std::min(clearance, add_point_force(model, data, grid, points[i], params, s, wall));
     } else {
-      clearance = std::min(clearance, add_point_force(model, data, grid, first, params, s));
+      clearance = std::min(clearance, add_point_force(model, data, grid, first, params, s, wall));
       ++i;
     }
   }

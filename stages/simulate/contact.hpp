@@ -13,6 +13,7 @@
 
 #include "formats/distance_grid.hpp"
 #include "stages/simulate/chain_data.hpp"
+#include "stages/simulate/moving_wall.hpp"
 
 namespace endoproto::sim {
 
@@ -103,14 +104,24 @@ struct ContactCache {
   std::vector<double> slack_m;  // <= 0: nothing proved
 };
 
+// A moving duct at one time: the field, its broad-phase bound and the wall's velocity come from
+// `wall` at `state` in place of the grid's; the depth rate and the friction use the point's
+// velocity relative to the wall, and the broad phase's proofs (and their cache) are kept in the
+// displaced duct's frame (p - state.offset_mm), where its bound does not move.
+struct WallAtTime {
+  const MovingWall* wall;
+  MovingWall::State state;
+};
+
 // Adds each point's contact force to data.f_ext (body frames) and fills `summary`. Needs
 // forward_kinematics for world poses and body velocities. Allocates nothing once
 // summary.body_normal_force_N has its size. Points of one ring must be consecutive (as
 // make_interaction_points lays them out) for the broad phase to group them.
-// With a cache (sized on its first use), the broad phase reuses earlier proofs.
+// With a cache (sized on its first use), the broad phase reuses earlier proofs. With a moving
+// wall, `grid` is unused but for the sizes.
 void accumulate_contact_forces(const ChainModel& model, ChainData& data, const DistanceGrid& grid,
                                const std::vector<InteractionPoint>& points,
                                const ContactParams& params, ContactSummary& summary,
-                               ContactCache* cache = nullptr);
+                               ContactCache* cache = nullptr, const WallAtTime* wall = nullptr);
 
 }  // namespace endoproto::sim

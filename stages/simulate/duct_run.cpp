@@ -119,6 +119,12 @@ DuctRunResult run_in_duct(const SimulationModel& model, const Centreline& centre
       forces[static_cast<size_t>(j - 1)] = sim.contact().body_normal_force_N[static_cast<size_t>(j)];
     }
     r.trajectory.append(sim.time_s(), sim.q()[0] * 1e3, angles.data(), forces.data());
+    if (o.sim.wall) {
+      const MovingWall::State w = o.sim.wall->at(sim.time_s());
+      r.trajectory.append_wall(w.offset_mm.data(), w.scale);
+      r.max_wall_displacement_mm = std::max(r.max_wall_displacement_mm, o.sim.wall->displacement_mm(w));
+      r.max_wall_speed_mm_s = std::max(r.max_wall_speed_mm_s, o.sim.wall->speed_mm_s(w));
+    }
     const ChainData& d = sim.data();
     for (int b = 1; b <= N; ++b) {
       const Vec3 p_mm = d.world_p[b] * 1e3;

@@ -100,6 +100,10 @@ struct DuctRunResult {
   double max_self_overlap_mm = 0.0;  // deepest link-versus-link overlap
   double max_centreline_deviation_mm = 0.0;  // joints inside the duct, at the samples
   double sma_energy_J = 0.0;
+  // A moving duct (options.sim.wall): the wall's largest displacement from the imaged duct and
+  // its largest speed over the samples (MovingWall::displacement_mm, speed_mm_s); 0 when still.
+  double max_wall_displacement_mm = 0.0;
+  double max_wall_speed_mm_s = 0.0;
   ChainTrajectory trajectory;
 };
 

@@ -13,6 +13,7 @@
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/chain_design.hpp"
 #include "formats/distance_grid_io.hpp"
+#include "formats/duct_motion.hpp"
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/trajectory_io.hpp"
@@ -20,6 +21,7 @@
 #include "stages/common/cli_main.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/simulate/duct_run.hpp"
+#include "stages/simulate/moving_wall.hpp"
 #include "stages/simulate/snapshots.hpp"
 #include "stages/simulate/step_response.hpp"
 #include "stages/simulate/trajectory_geometry.hpp"
@@ -130,9 +132,16 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_path, "Trajectory output: .csv, or .vtp (every sample in one polydata, with the links' geometry)")->required();
   app.add_option("--report", report_path, "Report output (.json)");
   app.add_option("--frames", frames, "Folder for PNG snapshots (at most 100, evenly over the run)");
+  std::string duct_motion_path;
+  auto* motion_opt = app.add_option(
+      "--duct-motion", duct_motion_path,
+      "Duct motion (endoproto-duct-motion JSON): breathing (a rigid displacement along an LPS axis, amplitude mm, "
+      "period s, phase rad, drift mm/s), pulsation (the lumen's radius changing by a fraction, period s) or a "
+      "sequence of distance grids at given times (s); the contact uses the wall's position and velocity at "
+      "each step's time; default: the duct stands still");
   auto* step_opt = app.add_option("--step-order", step_order, "Figure 4 experiment: order every joint DEG at t = 0");
   step_opt->excludes("--grid")->excludes("--centreline")->excludes("--gravity")->excludes("--insertion-force")
-      ->excludes(target_opt);
+      ->excludes(target_opt)->excludes(motion_opt);
   endoproto::cli::CommonFlags common;
   endoproto::cli::add_common_flags(app, common);
 
@@ -210,6 +219,12 @@ int main(int argc, char** argv) {
     CentrelineReadOptions co;
     co.file_frame = *parse_frame(centreline_frame);
     const Centreline cl = read_centreline(centreline_path, co);
+    std::optional<DuctMotion> motion;
+    std::optional<MovingWall> moving_wall;
+    if (!duct_motion_path.empty()) {
+      motion = read_duct_motion(duct_motion_path);
+      moving_wall.emplace(*motion, grid, cl);
+    }
     const double speed_mm_s = insertion_speed ? *insertion_speed : design.base.insertion_speed_mm_per_s;
     if (!std::isfinite(speed_mm_s)) fail("--insertion-speed", "value", "must be finite");
     const double duration_s = duration > 0 ? duration : 10.0;
@@ -236,9 +251,15 @@ int main(int argc, char** argv) {
     }
     const DuctEntry entry = duct_entry(cl, grid, pushed_mm, 0.5 * design.links.diameter_mm, centreline_path);
     place_at_entry(model, entry);
+    if (moving_wall) {
+      const Eigen::Vector3d entry_mm = model.contact.entry_point_m * 1e3;
+      moving_wall->set_entry(entry_mm, entry.tangent);
+      check_entry_stays_in_lumen(*moving_wall, entry_mm, duration_s);
+    }
 
     DuctRunOptions o;
     o.sim.grid = &grid;
+    if (moving_wall) o.sim.wall = &*moving_wall;
     o.sim.integrator = integ;
     o.sim.dt_s = dt > 0 ? dt : stable_time_step(model, true, integ);
     o.sim.quiet_step_s = quiet_step                      ? *quiet_step
@@ -287,6 +308,11 @@ int main(int argc, char** argv) {
     j["max_penetration_mm"] = r.max_penetration_mm;
     j["max_centreline_deviation_mm"] = r.max_centreline_deviation_mm;
     j["sma_energy_J"] = r.sma_energy_J;
+    if (motion) {
+      j["duct_motion"] = json::parse(duct_motion_json_text(*motion));
+      j["max_wall_displacement_mm"] = r.max_wall_displacement_mm;
+      j["max_wall_speed_mm_s"] = r.max_wall_speed_mm_s;
+    }
     write_outputs(out_path, report, r.trajectory, j, model, &cl, frames);
     return 0;
   });

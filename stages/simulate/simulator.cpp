@@ -176,9 +176,12 @@ void Simulation::derivative(double t, const Eigen::VectorXd& y, Eigen::VectorXd&
   for (auto& f : data_.f_ext) f.setZero();
   if (options_.grid || self_collision_) forward_kinematics(model_.chain, data_, q_, qd_);
   // Intermediate stages need the forces only; the summaries describe the step's start.
-  if (options_.grid)
+  if (options_.grid) {
+    const WallAtTime wall{options_.wall, options_.wall ? options_.wall->at(t) : MovingWall::State{}};
     accumulate_contact_forces(model_.chain, data_, *options_.grid, points_, model_.contact,
-                              stage_ == 0 ? contact_ : contact_scratch_, &contact_cache_);
+                              stage_ == 0 ? contact_ : contact_scratch_, &contact_cache_,
+                              options_.wall ? &wall : nullptr);
+  }
   if (self_collision_)
     self_collision_->accumulate(model_.chain, data_, stage_ == 0 ? self_contact_ : self_contact_scratch_);
 
@@ -217,6 +220,7 @@ int Simulation::quiet_steps(int max_steps) const {
     const double reach = model_.chain.length_m[b] + model_.chain.link_radius_m;
     speed = std::max(speed, data_.v[b].tail<3>().norm() + data_.v[b].head<3>().norm() * reach);
   }
+  if (options_.wall) speed += options_.wall->max_speed_mm_s() * 1e-3;  // the clearance is to a moving wall
   for (int m = cap; m > 1; --m) {
     const double h = m * dt;
     if (speed * h > clearance) continue;
@@ -241,9 +245,11 @@ int Simulation::implicit_step(int max_steps) {
   }
   forward_kinematics(model_.chain, data_, q_, qd_);
   data_.linearise_ext = true;
-  if (options_.grid)
+  if (options_.grid) {
+    const WallAtTime wall{options_.wall, options_.wall ? options_.wall->at(time_) : MovingWall::State{}};
     accumulate_contact_forces(model_.chain, data_, *options_.grid, points_, model_.contact, contact_,
-                              &contact_cache_);
+                              &contact_cache_, options_.wall ? &wall : nullptr);
+  }
   if (self_collision_) self_collision_->accumulate(model_.chain, data_, self_contact_);
   data_.linearise_ext = false;
   const int m = max_steps > 1 ? quiet_steps(max_steps) : 1;

@@ -113,6 +113,10 @@ struct SimulationOptions {
   double insertion_ramp_s = 0.05;
   double max_insertion_force_N = std::numeric_limits<double>::infinity();  // Speed: stall above
   const DistanceGrid* grid = nullptr;  // no contact when null; must outlive the Simulation
+  // A moving duct (with grid, the imaged one): the contact takes the wall at each stage's time,
+  // and the quiet steps' clearance allows for the wall's largest speed. Must outlive the
+  // Simulation; null: the grid stands still.
+  const MovingWall* wall = nullptr;
   double max_speed_m_s = 10.0;         // energy blow-up bound
   // Implicit only: the longest step (s, a whole number of dt_s) that advance() may take while
   // the chain is quiet (see advance()); at most dt_s: every step is dt_s.

@@ -298,3 +298,53 @@ TEST(SimulateCli, VtpTrajectoryAndSnapshotsOfAStraightPush) {
   EXPECT_EQ(pngs, static_cast<int>(std::min<std::size_t>(samples, 100)));
   EXPECT_TRUE(fs::exists(frames / "frame_0000.png"));
 }
+
+TEST(SimulateCli, DuctMotionIsValidatedAndRecorded) {
+  const fs::path design = write_design("motion.json", {10, 10});
+  const fs::path grid = work_dir() / "motion-tube.mha", cl = work_dir() / "motion-tube-cl.json";
+  write_tube(grid, cl, 0.0);
+  auto spec = [&](const std::string& name, const std::string& body) {
+    const fs::path p = work_dir() / name;
+    std::ofstream(p) << R"({"format": "endoproto-duct-motion", "version": 1, )" << body << "}";
+    return p;
+  };
+  const std::string base = "--grid " + grid.string() + " --centreline " + cl.string() + " --design " + design.string() +
+                           " --insertion-speed 10 --duration 0.5";
+  const fs::path out = work_dir() / "motion.csv", report = work_dir() / "motion-report.json";
+  auto expect_refused = [&](const fs::path& motion, const std::string& field, int code) {
+    fs::remove(out);
+    fs::remove(report);
+    const RunResult r = run(base + " --duct-motion " + motion.string() + " --out " + out.string() + " --report " +
+                            report.string());
+    EXPECT_EQ(r.exit_code, code) << r.err;
+    EXPECT_NE(r.err.find(motion.string() + ": " + field), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(fs::exists(report));
+  };
+  expect_refused(spec("negative.json", R"("breathing": {"axis": [0, 0, 1], "amplitude_mm": 2, "period_s": -1})"),
+                 "breathing.period_s", 1);
+  expect_refused(spec("unknown.json", R"("pulsation": {"fraction": 0.1, "period_s": 1, "phase": 0})"),
+                 "pulsation.phase", 1);
+  // 5 mm sideways takes the tube's entry (radius 4 mm) off the centreline's source.
+  expect_refused(spec("outside.json", R"("breathing": {"axis": [1, 0, 0], "amplitude_mm": 5, "period_s": 2})"),
+                 "breathing.amplitude_mm", 1);
+
+  // Breathing along the tube's axis by 3 mm over 1 s: the report records the motion and the
+  // wall's largest displacement (3 mm at t = 0.25 s, a sample time) and speed (6 pi mm/s at the
+  // start), and each trajectory row the duct's offset.
+  const fs::path ok = spec("along.json", R"("breathing": {"axis": [0, 0, 2], "amplitude_mm": 3, "period_s": 1})");
+  const RunResult r =
+      run(base + " --duct-motion " + ok.string() + " --out " + out.string() + " --report " + report.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(report);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["duct_motion"]["breathing"]["axis"][2].get<double>(), 1.0);
+  EXPECT_NEAR(j["max_wall_displacement_mm"].get<double>(), 3.0, 1e-9);
+  EXPECT_NEAR(j["max_wall_speed_mm_s"].get<double>(), 6.0 * std::numbers::pi, 1e-3);  // first sample at t = dt
+  EXPECT_EQ(j["max_contact_force_N"].get<double>(), 0.0);  // the tube slides along its own axis
+  const ChainTrajectory t = read_trajectory_csv(out);
+  ASSERT_TRUE(t.moving_wall());
+  for (std::size_t i = 0; i < t.samples(); ++i)
+    EXPECT_NEAR(t.wall_offset_mm[3 * i + 2], 3.0 * std::sin(2.0 * std::numbers::pi * t.time_s[i]), 1e-12);
+}
