@@ -42,8 +42,10 @@
 #include <unistd.h>
 
 #include "formats/centreline_io/centreline_io.hpp"
+#include "formats/chain_design.hpp"
 #include "formats/distance_grid_io.hpp"
 #include "stages/simulate/duct_run.hpp"
+#include "stages/simulate/moving_wall.hpp"
 #include "tests/support/process.hpp"
 
 using namespace endoproto;
@@ -268,4 +270,83 @@ TEST(Control, TortuousPhantomAgentsRelieveTheWall) {
   const std::string e = helix_duct(dir, duct);
   ASSERT_TRUE(e.empty()) << e;
   check_agents(push_all("helix", duct, 10.0, true), true);
+}
+
+namespace {
+
+// One push of the S-tube case's chain (samples/designs/short-10-links.json) as endoproto-simulate
+// runs it: implicit at its step with quiet steps, 8 mm/s for 6 s; in the still duct or with `wall`.
+DuctRunResult push_s_tube(const Duct& duct, ControllerType controller, MovingWall* wall) {
+  const ChainDesign design = read_chain_design(fs::path(ENDOPROTO_SOURCE_DIR) / "samples/designs/short-10-links.json");
+  SimulationModel model = model_from_design(design, "design");
+  const double speed_mm_s = 8.0, duration_s = 6.0;
+  const DuctEntry entry = duct_entry(duct.centreline, duct.grid, std::min(chain_length_mm(design), speed_mm_s * duration_s),
+                                     0.5 * design.links.diameter_mm, "centreline");
+  place_at_entry(model, entry);
+  if (wall) {
+    wall->set_entry(model.contact.entry_point_m * 1e3, entry.tangent);
+    check_entry_stays_in_lumen(*wall, model.contact.entry_point_m * 1e3, duration_s);
+  }
+  DuctRunOptions o;
+  o.sim.grid = &duct.grid;
+  o.sim.wall = wall;
+  o.sim.integrator = Integrator::Implicit;
+  o.sim.dt_s = stable_time_step(model, true, Integrator::Implicit);
+  o.sim.quiet_step_s = quiet_time_step(model);
+  o.sim.base = BaseDrive::Speed;
+  o.sim.insertion_speed_m_s = speed_mm_s * 1e-3;
+  o.sim.max_insertion_force_N = design.base.max_insertion_force_N;
+  o.controller = controller;
+  o.duration_s = duration_s;
+  return run_in_duct(model, duct.centreline, entry, o);
+}
+
+}  // namespace
+
+// The paper's argument for its agents: trajectory follow-up "is only valid if the inspected
+// channel has a constant geometry", not under breathing. The S-tube case's duct (its phantom,
+// devoxelised and its centreline extracted as the pipeline does) breathing along z (the leads'
+// axis) by 10 mm over 4 s: follow, planning on the centreline as imaged, loads the wall more than
+// in the still duct, and the agents, reacting to the contact they sense, keep the peak and the
+// mean contact force at least 30 % below follow's and passive's. Measured (the same figures as
+// endoproto-simulate's): still passive peak 16.4 mN mean 3.88 mN, follow 6.57 / 0.838, agents
+// 6.45 / 0.677; breathing passive 17.6 / 2.89, follow 25.1 / 3.67, agents 9.00 / 1.21. At 8 mm
+// the figure holds (agents' peak 0.68 of follow's), at 5 mm it does not (follow's mean 0.56 mN
+// against the agents' 0.66 mN: the S-tube's bends stay within its plan's play).
+TEST(Control, BreathingSTubeAgentsRelieveTheWallFollowLoads) {
+  for (const char* p : {"endoproto-phantom", "endoproto-devoxelise", "endoproto-centreline"})
+    if (!have(p)) GTEST_SKIP() << p << " is not built";
+  const Scratch dir("s-tube-breathing");
+  std::string e = run("endoproto-phantom",
+                      "--shape s-tube --size 96,96,128 --spacing 0.5 --radius 4 --noise 30 --bias 0.1 --seed 1 --out " +
+                          (dir / "volume.mha") + " --truth " + (dir / "truth"));
+  ASSERT_TRUE(e.empty()) << e;
+  Duct duct;
+  e = make_duct(dir / "volume.mha", "--quiet", dir, duct);
+  ASSERT_TRUE(e.empty()) << e;
+  DuctMotion motion;
+  motion.breathing = BreathingMotion{Eigen::Vector3d::UnitZ(), 10.0, 4.0, 0.0, 0.0};
+  motion.where = "breathing";
+  MovingWall wall(motion, duct.grid, duct.centreline);
+  DuctRunResult r[2][3];
+  const ControllerType controllers[3] = {ControllerType::Passive, ControllerType::Follow, ControllerType::Agents};
+  for (int moving = 0; moving < 2; ++moving)
+    for (int c = 0; c < 3; ++c) {
+      r[moving][c] = push_s_tube(duct, controllers[c], moving ? &wall : nullptr);
+      std::printf("[s-tube %s %-7s] reached %.1f mm | contact force max %.4f N mean %.5f N | penetration %.4f mm | SMA %.2f J\n",
+                  moving ? "breathing" : "still", c == 0 ? "passive" : c == 1 ? "follow" : "agents",
+                  r[moving][c].reached_depth_mm, r[moving][c].max_contact_force_N, r[moving][c].mean_contact_force_N,
+                  r[moving][c].max_penetration_mm, r[moving][c].sma_energy_J);
+    }
+  const DuctRunResult &passive = r[1][0], &follow = r[1][1], &agents = r[1][2];
+  for (const DuctRunResult* x : {&passive, &follow, &agents}) EXPECT_NEAR(x->reached_depth_mm, 47.8, 0.1);
+  EXPECT_NEAR(follow.max_wall_displacement_mm, 10.0, 1e-6);
+  // Follow loads the moving wall more than the still one.
+  EXPECT_GT(follow.max_contact_force_N, 1.5 * r[0][1].max_contact_force_N);
+  EXPECT_GT(follow.mean_contact_force_N, 1.5 * r[0][1].mean_contact_force_N);
+  // The agents keep both at least 30 % below follow's and passive's.
+  for (const DuctRunResult* other : {&passive, &follow}) {
+    EXPECT_LE(agents.max_contact_force_N, 0.7 * other->max_contact_force_N);
+    EXPECT_LE(agents.mean_contact_force_N, 0.7 * other->mean_contact_force_N);
+  }
 }
