@@ -23,7 +23,6 @@ namespace {
 using json = nlohmann::json;
 using ordered_json = nlohmann::ordered_json;
 using json_fields::Fields;
-using json_fields::StructureCheck;
 using json_fields::num;
 
 constexpr const char* kFormat = "endoproto-chain-design";
@@ -360,29 +359,10 @@ void validate_chain_design(const ChainDesign& d, std::string_view where) {
 }
 
 ChainDesign parse_chain_design(std::string_view json_text, std::string_view where) {
-  json root;
-  try {
-    root = json::parse(json_text.begin(), json_text.end(), StructureCheck(where));
-  } catch (const json::exception& e) {
-    // Syntax errors, invalid UTF-8 and numbers beyond double range. Drop nlohmann's
-    // "[json.exception.parse_error.101] " prefix; keep line and column.
-    std::string what = e.what();
-    const auto close = what.find("] ");
-    if (close != std::string::npos) what.erase(0, close + 2);
-    fail(where, "json", what);
-  }
-  if (!root.is_object()) fail(where, "", "expected a JSON object");
+  const json root = json_fields::parse_object(json_text, where);
   Fields top(root, "", where);
 
-  const json* format = top.find("format");
-  if (!format) fail(where, "format", std::string("missing (expected \"") + kFormat + "\")");
-  if (!format->is_string() || format->get<std::string>() != kFormat)
-    fail(where, "format", std::string("expected \"") + kFormat + "\" (got " + format->dump() + ")");
-  const json* version = top.find("version");
-  if (!version) fail(where, "version", "missing (expected " + std::to_string(kVersion) + ")");
-  if (!version->is_number_integer() || version->get<std::int64_t>() != kVersion)
-    fail(where, "version",
-         "unsupported version " + version->dump() + " (this build reads " + std::to_string(kVersion) + ")");
+  json_fields::check_format_and_version(top, kFormat, kVersion);
 
   ChainDesign d;
   d.name = top.text("name", "");

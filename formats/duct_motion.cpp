@@ -160,21 +160,9 @@ GridSequenceMotion::Bracket GridSequenceMotion::bracket(double t) const {
 
 DuctMotion parse_duct_motion(std::string_view text, std::string_view where, const std::filesystem::path& folder,
                              bool read_grids) {
-  json root;
-  try {
-    root = json::parse(text.begin(), text.end(), json_fields::StructureCheck(where));
-  } catch (const json::exception& e) {  // a syntax error, or a number out of range (1e999)
-    fail(where, "json", e.what());
-  }
+  const json root = json_fields::parse_object(text, where);
   Fields top(root, "", where);
-  const json* format = top.find("format");
-  if (!format) fail(where, "format", std::string("missing (expected \"") + kFormat + "\")");
-  if (!format->is_string() || format->get<std::string>() != kFormat)
-    fail(where, "format", std::string("expected \"") + kFormat + "\" (got " + format->dump() + ")");
-  const json* version = top.find("version");
-  if (!version) fail(where, "version", "missing (expected " + std::to_string(kVersion) + ")");
-  if (!version->is_number_integer() || version->get<std::int64_t>() != kVersion)
-    fail(where, "version", "unsupported version " + version->dump() + " (this build reads " + std::to_string(kVersion) + ")");
+  json_fields::check_format_and_version(top, kFormat, kVersion);
   DuctMotion m;
   m.where = std::string(where);
   if (const json* b = top.object("breathing")) m.breathing = read_breathing(*b, where);

@@ -181,4 +181,35 @@ class Fields {
   std::set<std::string> used_;
 };
 
+// Parses a JSON object through StructureCheck. Syntax errors, invalid UTF-8 and numbers beyond
+// double range fail as field "json" (nlohmann's "[json.exception.parse_error.101] " prefix
+// dropped; line and column kept); any other top value as "expected a JSON object".
+inline json parse_object(std::string_view text, std::string_view where) {
+  json root;
+  try {
+    root = json::parse(text.begin(), text.end(), StructureCheck(where));
+  } catch (const json::exception& e) {
+    std::string what = e.what();
+    const auto close = what.find("] ");
+    if (close != std::string::npos) what.erase(0, close + 2);
+    fail(where, "json", what);
+  }
+  if (!root.is_object()) fail(where, "", "expected a JSON object");
+  return root;
+}
+
+// The top object's "format" (the artefact's name) and "version" (the one this build reads).
+inline void check_format_and_version(Fields& top, const char* format_name, int version_number) {
+  const std::string_view where = top.where();
+  const json* format = top.find("format");
+  if (!format) fail(where, "format", std::string("missing (expected \"") + format_name + "\")");
+  if (!format->is_string() || format->get<std::string>() != format_name)
+    fail(where, "format", std::string("expected \"") + format_name + "\" (got " + format->dump() + ")");
+  const json* version = top.find("version");
+  if (!version) fail(where, "version", "missing (expected " + std::to_string(version_number) + ")");
+  if (!version->is_number_integer() || version->get<std::int64_t>() != version_number)
+    fail(where, "version",
+         "unsupported version " + version->dump() + " (this build reads " + std::to_string(version_number) + ")");
+}
+
 }  // namespace endoproto::json_fields
