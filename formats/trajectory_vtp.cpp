@@ -44,6 +44,18 @@ void write_trajectory_vtp(const std::filesystem::path& path, const ChainTrajecto
       c_ins.values.push_back(t.insertion_mm[s]);
     }
   }
+  if (t.moving_wall()) {
+    // The duct as it moved, per cell: its offset from the imaged duct and its radius scale.
+    auto& c_offset = pd.cell_data["wall_offset_mm"];
+    auto& c_scale = pd.cell_data["wall_radius_scale"];
+    c_offset.components = 3;
+    for (std::size_t s = 0; s < n; ++s)
+      for (std::size_t j = 0; j < N; ++j) {
+        c_offset.values.insert(c_offset.values.end(), t.wall_offset_mm.begin() + static_cast<std::ptrdiff_t>(3 * s),
+                               t.wall_offset_mm.begin() + static_cast<std::ptrdiff_t>(3 * s + 3));
+        c_scale.values.push_back(t.wall_radius_scale[s]);
+      }
+  }
   pd.field_data["links"].values = {static_cast<double>(N)};
   pd.field_data["samples"].values = {static_cast<double>(n)};
   pd.field_strings["SPACE"] = {"LPS"};

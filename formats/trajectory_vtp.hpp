@@ -10,7 +10,9 @@
 //   lines       per sample, N two-point cells: link j from point j-1 to point j of the sample
 //   point data  time_s
 //   cell data   time_s, sample (0-based), link (1..N), joint_angle_deg (joint j of link j),
-//               contact_force_N (total normal contact force on the link), insertion_mm
+//               contact_force_N (total normal contact force on the link), insertion_mm; for a
+//               moving duct also wall_offset_mm (3 components: the duct's displacement from the
+//               imaged one, LPS mm) and wall_radius_scale (its lumen's radius R (1 + s))
 //   field data  links (N), samples; string array SPACE = "LPS"
 #pragma once
 

@@ -73,3 +73,27 @@ TEST(TrajectoryVtp, RefusesAWrongPointCountWithoutWriting) {
   }
   EXPECT_FALSE(fs::exists(p));
 }
+
+TEST(TrajectoryVtp, AMovingDuctsOffsetAndScaleRidePerCell) {
+  std::vector<Eigen::Vector3d> pts;
+  ChainTrajectory t = sample_trajectory(pts);
+  for (int i = 0; i < 4; ++i) {
+    const double o[3] = {0.5 * i, -1.0 / 3.0, 8.0 * i};
+    t.append_wall(o, 0.02 * i);
+  }
+  const fs::path p = scratch("moving.vtp");
+  write_trajectory_vtp(p, t, pts);
+  const vtk::PolyData d = vtk::read_vtp(p);
+  const vtk::DataArray& off = d.cell_data.at("wall_offset_mm");
+  ASSERT_EQ(off.components, 3);
+  ASSERT_EQ(off.tuples(), 12u);
+  for (std::size_t s = 0; s < 4; ++s)
+    for (std::size_t j = 0; j < 3; ++j) {
+      for (std::size_t a = 0; a < 3; ++a) EXPECT_EQ(off.values[3 * (s * 3 + j) + a], t.wall_offset_mm[3 * s + a]);
+      EXPECT_EQ(d.cell_data.at("wall_radius_scale").values[s * 3 + j], t.wall_radius_scale[s]);
+    }
+  // A still duct's file has neither array.
+  std::vector<Eigen::Vector3d> pts2;
+  write_trajectory_vtp(p, sample_trajectory(pts2), pts2);
+  EXPECT_EQ(vtk::read_vtp(p).cell_data.count("wall_offset_mm"), 0u);
+}
