@@ -10,10 +10,13 @@
 #include <ctime>
 #include <nlohmann/json.hpp>
 
+#include "formats/centreline_io/centreline_io.hpp"
+#include "formats/duct_motion.hpp"
 #include "formats/frame.hpp"
 #include "stages/simulate/bench/bench_setup.hpp"
 #include "stages/simulate/contact.hpp"
 #include "stages/simulate/dynamics.hpp"
+#include "stages/simulate/moving_wall.hpp"
 #include "stages/simulate/simulator.hpp"
 
 using namespace endoproto;
@@ -146,6 +149,9 @@ int main(int argc, char** argv) {
   double quiet_step = 0.0;
   app.add_option("--quiet-step", quiet_step, "Implicit: the longest step while the chain is quiet, s (0: every step --dt)")
       ->capture_default_str();
+  std::string duct_motion;
+  app.add_option("--duct-motion", duct_motion,
+                 "Also time the push into the duct moving by this endoproto-duct-motion JSON (\"moving\")");
   CLI11_PARSE(app, argc, argv);
   try {
     const auto fr = parse_frame(frame);
@@ -179,6 +185,24 @@ int main(int argc, char** argv) {
         if (f.wall_s < best.wall_s) best = f;
       }
       out[contact ? "contact" : "free"] = figures_json(best);
+    }
+    if (!duct_motion.empty()) {
+      CentrelineReadOptions co;
+      co.file_frame = *fr;
+      const Centreline cl = read_centreline(centreline, co);
+      const DuctMotion motion = read_duct_motion(duct_motion);
+      MovingWall wall(motion, c.grid, cl);
+      wall.set_entry(c.model.contact.entry_point_m * 1e3, c.entry.tangent);
+      SimulationOptions o = so;
+      o.grid = &c.grid;
+      o.wall = &wall;
+      RunFigures best;
+      for (int r = 0; r < std::max(1, repeat); ++r) {
+        RunFigures f = run_once(c, o, duration);
+        if (f.wall_s < best.wall_s) best = f;
+      }
+      out["moving"] = figures_json(best);
+      out["duct_motion"] = json::parse(duct_motion_json_text(motion));
     }
     SimulationOptions o = so;
     o.grid = &c.grid;
