@@ -1,6 +1,7 @@
 # The endoproto pipeline: every artefact of a case is a target under out/<case>/, rebuilt only
 # when an executable or script it uses, an input, or a parameter that affects it changes.
 #
+#   make -C pipeline                        all artefacts of the default case, samples/cases/helix.mk
 #   make -C pipeline CASE=s-tube            all artefacts of samples/cases/s-tube.mk
 #   make -C pipeline CASE=aorta -j2         the real MR angiogram case
 #   make -C pipeline CASE=s-tube clean
@@ -9,7 +10,7 @@
 # A case file (samples/cases/<case>.mk, or CASE_FILE=path) sets the variables documented in
 # samples/cases/README.md; any of them can also be given on the command line.
 
-CASE ?= s-tube
+CASE ?= helix
 TOP := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))/..)
 CASE_FILE ?= $(TOP)/samples/cases/$(CASE).mk
 BIN ?= $(TOP)/build/bin
@@ -22,8 +23,8 @@ $(error no case file $(CASE_FILE): choose CASE among $(basename $(notdir $(wildc
 endif
 include $(CASE_FILE)
 
-# Seeds (samples/cases/README.md): a CSV of x,y,z (LPS mm) whose points go to the seeded
-# segmentation as --seeds 'X,Y,Z;...', the first and last the centreline's source and target.
+# Seeds (samples/cases/README.md): a CSV of x,y,z (LPS mm) given to the seeded segmentation
+# (--seeds FILE); its first and last points are the centreline's source and target.
 SEEDS ?=
 ifneq ($(SEEDS),)
 ifeq ($(wildcard $(SEEDS)),)
@@ -31,7 +32,7 @@ $(error case $(CASE): seeds file $(SEEDS) is missing)
 endif
 SEED_POINTS := $(shell awk -F, '$$1 ~ /^ *[-+.0-9]/ {gsub(/[ \t\r]/, ""); printf "%s%s,%s,%s", s, $$1, $$2, $$3; s = ";"}' $(SEEDS))
 CENTRELINE_ARGS ?= --source=$(firstword $(subst ;, ,$(SEED_POINTS))) --targets='$(lastword $(subst ;, ,$(SEED_POINTS)))'
-SEEDS_ARG := --seeds='$(SEED_POINTS)'
+SEEDS_ARG := --seeds=$(SEEDS)
 endif
 
 # Defaults of the case variables (samples/cases/README.md).
@@ -102,7 +103,10 @@ MESH := $(OUT)/mesh.vtp
 GRID := $(OUT)/grid.nrrd
 CL := $(OUT)/centreline.vtp
 PICS := $(OUT)/pictures
-ALL := $(VOLUME) $(OUT)/volume.nrrd $(OUT)/volume.nii.gz
+# The scan, converted (every case kind but a surface model without a scan has one).
+HAVE_VOLUME := yes
+DEVOXELISE_INPUT := $(VOLUME)
+ALL :=
 
 # The first rule is the default goal; its prerequisites are filled in at the end of the file.
 .PHONY: default all clean list
@@ -125,8 +129,27 @@ $(error case $(CASE): input $(INPUT_PATH) is missing; put the scan there or set 
 endif
 $(VOLUME): $(INPUT_PATH) $(CONVERT)
 	$(TIMED) $(T)/convert.s $(CONVERT) --quiet $(INPUT_PATH) $@
+else ifeq ($(CASE_KIND),model)
+# A surface model of the lumen is devoxelised in place of a scan; INPUT, optional, is the scan
+# that the report's slices cut.
+ifeq ($(wildcard $(MODEL)),)
+$(error case $(CASE): model $(MODEL) is missing; put the surface model there or set MODEL=path)
+endif
+DEVOXELISE_INPUT := $(MODEL)
+ifeq ($(strip $(INPUT)),)
+HAVE_VOLUME :=
 else
-$(error case $(CASE): CASE_KIND must be phantom or scan)
+ifeq ($(wildcard $(INPUT)),)
+$(error case $(CASE): input $(INPUT) is missing; put the scan there, set INPUT=path, or INPUT= for none)
+endif
+$(VOLUME): $(INPUT) $(CONVERT)
+	$(TIMED) $(T)/convert.s $(CONVERT) --quiet $(INPUT) $@
+endif
+else
+$(error case $(CASE): CASE_KIND must be phantom, scan or model)
+endif
+ifeq ($(HAVE_VOLUME),yes)
+ALL += $(VOLUME) $(OUT)/volume.nrrd $(OUT)/volume.nii.gz
 endif
 
 $(OUT)/volume.nrrd $(OUT)/volume.nii.gz: $(OUT)/volume.%: $(VOLUME) $(CONVERT)
@@ -135,9 +158,9 @@ $(OUT)/volume.nrrd $(OUT)/volume.nii.gz: $(OUT)/volume.%: $(VOLUME) $(CONVERT)
 # ---- Devoxelise: mask, mesh, distance grid ---------------------------------------------------
 ALL += $(MASK) $(MESH) $(GRID) $(OUT)/devoxelise-report.json
 $(MASK) $(MESH) $(GRID): $(OUT)/devoxelise-report.json ;
-$(OUT)/devoxelise-report.json: $(VOLUME) $(DEVOXELISE) $(SEEDS) \
+$(OUT)/devoxelise-report.json: $(DEVOXELISE_INPUT) $(DEVOXELISE) $(SEEDS) \
     $(call stamp,devoxelise,$(SEEDS_ARG) $(DEVOXELISE_ARGS))
-	$(TIMED) $(T)/devoxelise.s $(DEVOXELISE) $(VOLUME) $(SEEDS_ARG) $(DEVOXELISE_ARGS) --quiet --mask $(MASK) \
+	$(TIMED) $(T)/devoxelise.s $(DEVOXELISE) $(DEVOXELISE_INPUT) $(SEEDS_ARG) $(DEVOXELISE_ARGS) --quiet --mask $(MASK) \
 	  --mesh $(MESH) --grid $(GRID) --report $(OUT)/devoxelise-report.json
 	$(FOLLOW) $(MASK) $(MESH) $(GRID)
 
@@ -204,10 +227,12 @@ $(OUT)/sim/optimised.json: $(GRID) $(CL) $(OPT_DESIGN) $(SIMULATE) $(SIM_STAMP) 
 endif
 
 # ---- Pictures ---------------------------------------------------------------------------------
+ifeq ($(HAVE_VOLUME),yes)
 ALL += $(PICS)/slices/slices.json
 $(PICS)/slices/slices.json: $(VOLUME) $(MASK) $(CL) $(SLICES) $(call stamp,slices,$(SLICE_POINTS))
 	$(TIMED) $(T)/slices.s $(SLICES) --quiet $(VOLUME) --mask $(MASK) --centreline $(CL) \
 	  --points '$(SLICE_POINTS)' --out $(@D)
+endif
 
 # Joint-angle responses (scripts/plot-joints).
 ALL += $(foreach c,$(CONTROLLERS),$(PICS)/joints-$(c).png)

@@ -19,10 +19,15 @@
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
+#include "formats/slicer_segmentation.hpp"
 #include "formats/volume_io/volume_io.hpp"
 #include "stages/common/cli_main.hpp"
+#include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/devoxelise/devoxelise.hpp"
+#include "stages/devoxelise/model_input.hpp"
+#include "stages/devoxelise/label_selection.hpp"
+#include "stages/devoxelise/mask_level_set.hpp"
 
 namespace fs = std::filesystem;
 using namespace endoproto;
@@ -34,15 +39,6 @@ namespace {
 Eigen::Vector3d parse_xyz(const std::string& text, const char* option) {
   const auto v = cli::parse_triple<double, std::runtime_error>(option, text, cli::expected_triple("three numbers X,Y,Z"));
   return {v[0], v[1], v[2]};
-}
-
-// 'X,Y,Z;X,Y,Z;...' (LPS mm), for --seeds.
-std::vector<Eigen::Vector3d> parse_points(const std::string& text, const char* option) {
-  std::vector<Eigen::Vector3d> out;
-  std::stringstream in(text);
-  for (std::string item; std::getline(in, item, ';');)
-    if (item.find_first_not_of(" \t") != std::string::npos) out.push_back(parse_xyz(item, option));
-  return out;
 }
 
 void require_extension(const std::string& path, const char* option, const std::set<std::string>& allowed) {
@@ -118,20 +114,7 @@ nlohmann::json report_json(const DevoxeliseReport& r, const std::string& input, 
                  {"lumen", r.counts.kept_voxels},
                  {"seed_voxel", r.counts.seed_voxel[0] >= 0 ? arr3(r.counts.seed_voxel) : json(nullptr)}};
   j["lumen_volume_mm3"] = r.lumen_volume_mm3;
-  const MeshMeasures& m = r.mesh;
-  j["mesh"] = {{"vertices", m.vertices},
-               {"faces", m.faces},
-               {"area_mm2", m.area_mm2},
-               {"enclosed_volume_mm3", m.enclosed_volume_mm3},
-               {"boundary_edges", m.boundary_edges},
-               {"nonmanifold_edges", m.nonmanifold_edges},
-               {"nonmanifold_vertices", m.nonmanifold_vertices},
-               {"misoriented_edges", m.misoriented_edges},
-               {"degenerate_faces", m.degenerate_faces},
-               {"euler_characteristic", m.euler_characteristic},
-               {"components", m.components},
-               {"genus", m.genus()},
-               {"cap_faces", m.cap_faces}};
+  j["mesh"] = mesh_measures_json(r.mesh);
   j["grid"] = {{"size", arr3(r.grid.size)},
                {"spacing_mm", vec(r.grid.spacing_mm)},
                {"origin_mm", vec(r.grid.origin_mm)},
@@ -141,17 +124,7 @@ nlohmann::json report_json(const DevoxeliseReport& r, const std::string& input, 
                {"sign_disagreements", r.band.sign_disagreements},
                {"min_mm", r.grid_min_mm},
                {"max_mm", r.grid_max_mm}};
-  json out = json::object();
-  for (const auto& [k, v] : outputs) out[k] = v;
-  j["outputs"] = out;
-  json t = json::object();
-  double total = 0.0;
-  for (const auto& s : timings) {
-    t[s.step] = s.seconds;
-    total += s.seconds;
-  }
-  t["total"] = total;
-  j["timings_s"] = t;
+  add_outputs_and_timings(j, outputs, timings);
   j["memory"] = {{"peak_before_write_mib", peak_before_write_mib},
                  {"peak_mib", peak_memory_mib()},
                  {"input_as_float32_mib", static_cast<double>(r.scan.voxel_count()) * 4.0 / (1024.0 * 1024.0)}};
@@ -172,9 +145,17 @@ int main(int argc, char** argv) {
   bool otsu = false, cleanup = false, compress = false;
   int threads = 0;
   app.add_option("input", input,
-                 "Volume to read: .mha .mhd .nrrd .nhdr .nii .nii.gz, a DICOM folder, or a folder or glob of slices")
+                 "Volume to read: .mha .mhd .nrrd .nhdr .nii .nii.gz, a DICOM folder, or a folder or glob of slices; "
+                 "or a surface model of the lumen: .vtp .stl .ply .obj .vtk (needs --grid-spacing)")
       ->required();
-  app.add_option("--mesh", mesh_path, "Output surface mesh (.vtp .stl .ply .obj)")->required();
+  std::string input_frame = "lps", input_unit = "mm";
+  app.add_option("--input-frame", input_frame, "Surface model: frame of its coordinates when the file carries no tag")
+      ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
+      ->capture_default_str();
+  app.add_option("--input-unit", input_unit, "Surface model: unit of its coordinates (SimVascular: cm)")
+      ->check(CLI::IsMember({"mm", "cm", "m"}))
+      ->capture_default_str();
+  app.add_option("--mesh", mesh_path, "Output surface mesh (.vtp .stl .ply .obj .vtk)")->required();
   app.add_option("--grid", grid_path, "Output signed-distance grid, float32 mm (.nrrd .mha)")->required();
   auto* iso_opt = app.add_option("--iso", iso, "Intensity of the wall (default: Otsu's threshold)");
   auto* otsu_opt = app.add_flag("--otsu", otsu, "Threshold by Otsu's method (the default)");
@@ -184,17 +165,18 @@ int main(int argc, char** argv) {
                  "below (a level set, negative inside, with --iso 0)")
       ->check(CLI::IsMember({"above", "below"}, CLI::ignore_case))
       ->capture_default_str();
-  app.add_option("--seed", seed_text, "X,Y,Z in mm (LPS): keep the component holding this point (default: the largest)");
-  std::string seeds_text, window_text;
+  app.add_option("--seed", seed_text, std::string("Keep the component holding this point, ") + cli::kPointForms +
+                                          " (default: the largest)");
+    std::string seeds_text, window_text;
   auto* seeds_opt = app.add_option("--seeds", seeds_text,
-                                   "'X,Y,Z;X,Y,Z;...' in mm (LPS): two or more points in the lumen, the first at the "
-                                   "source; segments the duct joining them (excludes --iso, --otsu, --seed)");
+                                   std::string("Two or more points in the lumen, the first at the source, ") + cli::kPointsForms +
+                                       ": segments the duct joining them (excludes --iso, --otsu, --seed)");
   seeds_opt->excludes(iso_opt)->excludes(otsu_opt);
   app.add_option("--window", window_text, "LO,HI in the scan's intensity units: the seeded core window (default: from the seeds' neighbourhoods)")
       ->needs(seeds_opt);
   app.add_option("--mask", mask_path, "Output lumen mask, uint8 0/1 on the scan grid (.nrrd .mha .nii .nii.gz)");
   app.add_option("--smooth", smooth, "Gaussian pre-smoothing sigma, mm (0 = none; with --seeds, 0 = 1 mm)")->capture_default_str();
-  app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing)");
+  app.add_option("--grid-spacing", grid_spacing, "Isotropic grid spacing, mm (default: the scan's spacing; required for a surface model)");
   app.add_option("--band", band, "Half-width of the exact narrow band, mm (default: 3 grid voxels, at least half a voxel's diagonal)");
   app.add_option("--report", report_path, "Output JSON report: inputs, parameters, counts, mesh stats, timings");
   app.add_option("--threads", threads, "Threads (0 = all cores)")->capture_default_str();
@@ -208,13 +190,24 @@ int main(int argc, char** argv) {
   app.add_option("--slice-spacing", slice_spacing_text, "SX,SY,SZ in mm for slice folders, which carry no geometry");
   std::string series;
   cli::add_series_flag(app, series);
+  std::int64_t label = 0;
+  std::string segment;
+  auto* label_opt = app.add_option("--label", label,
+                                   "The input is an integer label map (nnU-Net, TotalSegmentator): take label N, "
+                                   "its surface smoothed within its voxels; the grid and mask cover its box + 8 voxels");
+  auto* segment_opt = app.add_option("--segment", segment,
+                                     "The input is a 3D Slicer .seg.nrrd: take the segment of this name, as --label");
+  for (auto* o : {label_opt, segment_opt})
+    o->excludes(iso_opt)->excludes(otsu_opt)->excludes("--inside")->excludes("--smooth");
+  label_opt->excludes(segment_opt);
+  for (auto* o : {label_opt, segment_opt}) o->excludes(seeds_opt);
   cli::CommonFlags common;
   cli::add_common_flags(app, common);
   return cli::run(app, argc, argv, [&]() -> int {
   AtomicFileSet files;
   cli::StepProgress printer("devoxelise", common);
   try {
-    require_extension(mesh_path, "--mesh", {".vtp", ".stl", ".ply", ".obj"});
+    require_extension(mesh_path, "--mesh", {".vtp", ".stl", ".ply", ".obj", ".vtk"});
     require_extension(grid_path, "--grid", {".nrrd", ".mha"});
     if (!mask_path.empty()) require_extension(mask_path, "--mask", {".nrrd", ".mha", ".nii", ".nii.gz"});
     if (!report_path.empty()) require_extension(report_path, "--report", {".json"});
@@ -230,13 +223,30 @@ int main(int argc, char** argv) {
       }
     }
 
+    if (is_mesh_path(input)) {
+      if (iso_opt->count() || otsu || app.count("--inside") || !seed_text.empty() || !seeds_text.empty() ||
+          !window_text.empty() || !series.empty() || label_opt->count() || segment_opt->count() ||
+          app.count("--smooth") || cleanup || remesh > 0.0 || !slice_spacing_text.empty())
+        throw cli::UsageError("--iso, --otsu, --inside, --seed, --seeds, --window, --series, --label, --segment, "
+                              "--smooth, --cleanup, --remesh and --slice-spacing apply to a scan, not to a surface model");
+      if (app.count("--grid-spacing") == 0) throw cli::UsageError("--grid-spacing: required for a surface model");
+      ModelRun run{input, mesh_path, grid_path, mask_path, report_path, *parse_frame(input_frame), *parse_frame(frame),
+                   input_unit, compress, {}};
+      run.params.grid_spacing_mm = grid_spacing;
+      if (app.count("--band") > 0) run.params.band_mm = band;
+      run.params.threads = threads;
+      return devoxelise_model(run, files, printer);
+    }
+    if (app.count("--input-frame") || app.count("--input-unit"))
+      throw cli::UsageError("--input-frame and --input-unit apply to a surface model, not to a scan");
+
     DevoxeliseParams params;
     if (iso_opt->count() > 0) params.iso = iso;
     params.inside = (inside == "below" || inside == "BELOW") ? InsideSide::Below : InsideSide::Above;
-    if (!seed_text.empty()) params.seed_mm = parse_xyz(seed_text, "--seed");
+        if (!seed_text.empty()) params.seed_mm = cli::parse_point("--seed", seed_text);
     if (!seeds_text.empty()) {
       if (params.seed_mm) throw cli::UsageError("--seeds excludes --seed");
-      params.seeds_mm = parse_points(seeds_text, "--seeds");
+      params.seeds_mm = cli::parse_points("--seeds", seeds_text);
       if (params.seeds_mm.size() < 2) fail(input, "--seeds", "needs two or more points X,Y,Z;X,Y,Z, got '" + seeds_text + "'");
     }
     if (!window_text.empty()) {
@@ -259,7 +269,18 @@ int main(int argc, char** argv) {
     std::vector<StepTime> timings;
     auto t0 = Clock::now();
     printer("read", 0.0);
-    Volume volume = read_volume(input, read_options);
+    // An existing segmentation: the structure's mask becomes a smooth level set, negative inside.
+    Volume volume;
+    if (label_opt->count() > 0)
+      volume = mask_level_set(label_mask(read_volume(input, read_options), label, input), {.threads = threads}, input);
+    else if (segment_opt->count() > 0)
+      volume = mask_level_set(segment_mask(read_slicer_segmentation(input), segment, input), {.threads = threads}, input);
+    else
+      volume = read_volume(input, read_options);
+    if (label_opt->count() > 0 || segment_opt->count() > 0) {
+      params.iso = 0.0;
+      params.inside = InsideSide::Below;
+    }
     printer("read", 1.0);
     timings.push_back({"read", std::chrono::duration<double>(Clock::now() - t0).count()});
 
@@ -303,7 +324,10 @@ int main(int argc, char** argv) {
     timings.push_back({"write", std::chrono::duration<double>(Clock::now() - t0).count()});
     if (!report_path.empty()) {
       outputs.push_back({"report", report_path});
-      const std::string text = report_json(result.report, input, params, outputs, timings, peak_before_write).dump(2) + "\n";
+      nlohmann::json report = report_json(result.report, input, params, outputs, timings, peak_before_write);
+      if (label_opt->count() > 0) report["parameters"]["label"] = label;
+      if (segment_opt->count() > 0) report["parameters"]["segment"] = segment;
+      const std::string text = report.dump(2) + "\n";
       files.write(report_path, [&](const fs::path& t) { write_file_atomic(t, text); });
     }
     files.commit();

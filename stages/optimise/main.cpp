@@ -23,6 +23,7 @@
 #include "formats/frame.hpp"
 #include "stages/common/cli_main.hpp"
 #include "stages/common/memory_limit.hpp"
+#include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/optimise/genetic_algorithm.hpp"
 #include "stages/optimise/level1_objective.hpp"
@@ -38,13 +39,6 @@
 namespace {
 
 namespace fs = std::filesystem;
-
-// "X,Y,Z" in mm; throws a usage error naming the option.
-Eigen::Vector3d parse_point(const std::string& text, const std::string& option) {
-  const auto p = endoproto::cli::parse_triple<double, endoproto::cli::UsageError>(
-      option, text, endoproto::cli::expected_triple("X,Y,Z in mm"));
-  return {p[0], p[1], p[2]};
-}
 
 // An output's folder must exist before the run starts: a run is not wasted on a typo.
 void check_output(const std::string& path, const std::string& option) {
@@ -106,7 +100,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   auto* tb = app.add_option("--target-branch", target_branch,
                             "Target: the end of this branch (index); default: the end farthest from the source");
-  auto* tp = app.add_option("--target", target_text, "Target: the centreline point nearest X,Y,Z (LPS mm)");
+  auto* tp = app.add_option("--target", target_text, std::string("Target: the centreline point nearest this point, ") +
+                                                               endoproto::cli::kPointForms);
   tb->excludes(tp);
   app.add_option("--target-tolerance", target.max_point_offset_mm,
                  "A --target farther than this from the centreline is refused (mm)")
@@ -215,7 +210,7 @@ int main(int argc, char** argv) {
         {"target", target_text}, {"target_branch", target_branch ? std::to_string(*target_branch) : "-"},
         {"target_tolerance", std::to_string(target.max_point_offset_mm)}, {"init", endoproto::file_digest(init_path)}};
     if (target_branch) target.branch = *target_branch;
-    if (!target_text.empty()) target.point_mm = parse_point(target_text, "--target");
+    if (!target_text.empty()) target.point_mm = endoproto::cli::parse_point("--target", target_text);
 
     endoproto::CentrelineReadOptions ro;
     ro.file_frame = *endoproto::parse_frame(frame);
