@@ -18,7 +18,9 @@ add_library(endoproto_optimise STATIC
   run_report.cpp
   ga_bytes.cpp
   checkpoint_file.cpp
-  run_memory.cpp)
+  run_memory.cpp
+  cohort_cases.cpp
+  cohort_objective.cpp)
 target_include_directories(endoproto_optimise PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(endoproto_optimise SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(endoproto_optimise
@@ -48,7 +50,7 @@ endoproto_solver_lto_program(endoproto-optimise)
 # The CLI tests run the executables (endoproto-simulate replays a best design): build them first.
 # Deferred to the end of the configuration, when the test targets exist.
 function(endoproto_optimise_cli_test_dependency)
-  foreach(t test_optimise_cli test_mechanical_cli)
+  foreach(t test_optimise_cli test_mechanical_cli test_cohort_cli)
     if(TARGET ${t})
       add_dependencies(${t} endoproto-optimise)
       if(TARGET endoproto-simulate)

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -32,6 +33,8 @@
 #include "stages/optimise/mechanical_population.hpp"
 #include "stages/optimise/population_file.hpp"
 #include "stages/optimise/checkpoint_file.hpp"
+#include "stages/optimise/cohort_cases.hpp"
+#include "stages/optimise/cohort_objective.hpp"
 #include "stages/optimise/run_control.hpp"
 #include "stages/optimise/run_report.hpp"
 #include "stages/optimise/trajectory.hpp"
@@ -71,6 +74,78 @@ void check_output(const std::string& path, const std::string& option) {
   throw e;
 }
 
+// --cases at level 1: every case's trajectory and objective, the search, the outputs.
+struct CohortRun {
+  std::string cases_path;
+  endoproto::CohortAggregate aggregate;
+  std::string init_path, out_path, history_path, report_path;
+};
+
+int run_cohort_level1(const CohortRun& run, const endoproto::GaSettings& ga, endoproto::Level1Settings l1,
+                      endoproto::RunControl& control, endoproto::MpiRun* mpi, const endoproto::cli::CommonFlags& common) {
+  const std::vector<endoproto::CohortCase> cases = endoproto::read_cohort_cases(run.cases_path);
+  endoproto::OptimiseInit init = run.init_path.empty() ? endoproto::OptimiseInit{} : endoproto::read_optimise_init(run.init_path);
+  if (run.init_path.empty()) init.base_design = endoproto::default_base_design();
+  l1.follow.joint_limit_deg = init.base_design.joints.limit_deg;
+  std::vector<std::pair<std::string, std::string>> key = {{"cases", endoproto::file_digest(run.cases_path)},
+                                                          {"init", endoproto::file_digest(run.init_path)}};
+  std::vector<std::unique_ptr<endoproto::Level1Objective>> objectives;
+  std::vector<std::string> names, centrelines;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const endoproto::CohortCase& c = cases[i];
+    if (!c.grid.empty())
+      endoproto::fail(run.cases_path, "cases[" + std::to_string(i) + "].grid", "level 1 is geometric and takes no grid");
+    endoproto::CentrelineReadOptions ro;
+    ro.file_frame = *endoproto::parse_frame(c.frame);
+    const endoproto::Centreline centreline = endoproto::read_centreline(c.centreline, ro);
+    try {
+      objectives.push_back(std::make_unique<endoproto::Level1Objective>(
+          endoproto::make_trajectory(centreline, c.target, c.centreline.string()), l1));
+    } catch (const std::invalid_argument& e) {
+      throw_as_option_error(e);
+    }
+    names.push_back(c.name);
+    centrelines.push_back(c.centreline.string());
+    key.push_back({"case " + c.name, endoproto::file_digest(c.centreline.string())});
+  }
+  endoproto::CohortLevel1Objective objective(std::move(objectives), names, run.aggregate);
+  // The figures grow with the cases: the estimate counts them.
+  endoproto::check_memory(objective.layout(), static_cast<int>(objective.figure_names().size()), ga, control);
+  const std::vector<endoproto::Genome> initial =
+      endoproto::initial_genomes(init, objective.case_objective(0), ga.population);
+  char l1_text[200];
+  std::snprintf(l1_text, sizeof l1_text, "max_links=%d k=%.17g n_max=%.17g steps=%d samples=%d aggregate=%s",
+                l1.max_links, l1.k, l1.n_max, l1.follow.progression_steps, l1.follow.samples_per_step,
+                run.aggregate == endoproto::CohortAggregate::Worst ? "worst" : "mean");
+  key.push_back({"level1", l1_text});
+  control.key = endoproto::run_key(1, ga, key);
+  endoproto::cli::StepProgress bar("optimise", common);
+  bar("generation", 0.0);
+  int worker_exit = 0;
+  const std::optional<endoproto::GaResult> result = endoproto::run_controlled(
+      objective, ga, initial,
+      [&](const endoproto::GenerationRecord& r) { bar("generation", double(r.generation) / double(ga.generations)); },
+      control, &worker_exit);
+  if (!result) return worker_exit;
+
+  const endoproto::Level1Figures first =
+      objective.case_objective(0).figures(result->best.genome, objective.case_evaluation(result->best.evaluation, 0));
+  endoproto::write_chain_design(run.out_path, endoproto::level1_best_design(init.base_design, first, ga.seed));
+  if (!run.history_path.empty())
+    endoproto::write_file_atomic(run.history_path, endoproto::history_csv_text(result->history));
+  if (!run.report_path.empty()) {
+    endoproto::CohortRunInfo info{&objective, &ga, &*result, result->threads, endoproto::run_ranks(control),
+                                  run.cases_path, centrelines, run.init_path};
+    endoproto::write_file_atomic(run.report_path, endoproto::cohort_level1_report_json_text(info));
+  }
+  if (mpi) mpi->finish(0);
+  std::printf("best over %d cases (%s): %d links, %.0f mm, score = %.6g; %ld evaluations in %.3f s\n",
+              objective.case_count(), run.aggregate == endoproto::CohortAggregate::Worst ? "worst" : "mean",
+              first.n_links, first.total_length_mm, result->best.evaluation.fitness, result->evaluations,
+              result->wall_time_s);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -85,7 +160,7 @@ int main(int argc, char** argv) {
       "endoproto-optimise"};
   int level = 1;
   std::string centreline_path, frame = "lps", target_text, init_path, grid_path;
-  std::string out_path, history_path, population_path, report_path;
+  std::string out_path, history_path, population_path, report_path, cases_path, aggregate = "mean";
   std::optional<int> target_branch;
   std::optional<double> insertion_speed, step_duration, settle, dt;
   endoproto::TrajectoryTarget target;
@@ -94,7 +169,7 @@ int main(int argc, char** argv) {
   long long seed = 1;
   app.add_option("--level", level, "Optimisation level: 1 geometric, 2 degraded mechanical, 3 full mechanical")
       ->required();
-  app.add_option("--centreline", centreline_path, "Centreline (.vtp .csv .json)")->required();
+  auto* cl_opt = app.add_option("--centreline", centreline_path, "Centreline (.vtp .csv .json); required without --cases");
   app.add_option("--frame", frame, "Frame of a .vtp centreline without a SPACE tag (VMTK files: ras)")
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))
       ->capture_default_str();
@@ -103,10 +178,20 @@ int main(int argc, char** argv) {
   auto* tp = app.add_option("--target", target_text, std::string("Target: the centreline point nearest this point, ") +
                                                                endoproto::cli::kPointForms);
   tb->excludes(tp);
+  auto* cases_opt = app.add_option(
+      "--cases", cases_path,
+      "Level 1: score each design over several ducts (JSON {\"cases\": [{name, centreline, frame, target [x, y, z] LPS "
+      "mm | target_branch, target_tolerance_mm}]}, paths relative to the file), instead of --centreline and its "
+      "target");
+  app.add_option("--aggregate", aggregate,
+                 "With --cases: a design's fitness is the mean or the worst (it must serve every case) of the cases' scores, f / "
+                 "the target's trajectory index")
+      ->check(CLI::IsMember({"mean", "worst"}))
+      ->capture_default_str();
   app.add_option("--target-tolerance", target.max_point_offset_mm,
                  "A --target farther than this from the centreline is refused (mm)")
       ->capture_default_str();
-  app.add_option("--grid", grid_path, "Signed distance grid of the duct (.nrrd .mha, LPS mm): level 3");
+  auto* grid_opt = app.add_option("--grid", grid_path, "Signed distance grid of the duct (.nrrd .mha, LPS mm): level 3");
   app.add_option("--init", init_path,
                  "Level 1: a base design (ChainDesign JSON: its lengths seed the population, its other fields are "
                  "kept) or a level-1 population. Level 2 (required): level 1's --population-out, or a design. Level 3 "
@@ -164,6 +249,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   endoproto::cli::CommonFlags common;
   endoproto::cli::add_common_flags(app, common);
+  cases_opt->excludes(cl_opt)->excludes(grid_opt)->excludes(tb)->excludes(tp);
 
   return endoproto::cli::run(app, argc, argv, [&]() -> int {
     // Under mpirun or srun every rank runs this body; rank 0 alone writes (run_control.hpp).
@@ -171,6 +257,11 @@ int main(int argc, char** argv) {
     if (endoproto::mpi_launched()) control.mpi = &mpi.emplace();
     if (level < 1 || level > 3)
       throw endoproto::cli::UsageError("--level: expected 1, 2 or 3 (got " + std::to_string(level) + ")");
+    if (cases_path.empty() && centreline_path.empty())
+      throw endoproto::cli::UsageError("--centreline: required (or --cases)");
+    if (!cases_path.empty() && level != 1) throw endoproto::cli::UsageError("--cases: level 1 only");
+    if (!cases_path.empty() && !population_path.empty())
+      throw endoproto::cli::UsageError("--population-out: not with --cases");
     if (level > 1 && pop_opt->count() == 0) ga.population = level == 2 ? 16 : 12;
     if (level > 1 && gen_opt->count() == 0) ga.generations = level == 2 ? 10 : 8;
     if (level == 1 && !grid_path.empty()) throw endoproto::cli::UsageError("--grid: level 1 is geometric and takes no grid");
@@ -209,6 +300,11 @@ int main(int argc, char** argv) {
         {"centreline", endoproto::file_digest(centreline_path)}, {"frame", frame},
         {"target", target_text}, {"target_branch", target_branch ? std::to_string(*target_branch) : "-"},
         {"target_tolerance", std::to_string(target.max_point_offset_mm)}, {"init", endoproto::file_digest(init_path)}};
+    if (!cases_path.empty()) {
+      CohortRun cohort{cases_path, aggregate == "worst" ? endoproto::CohortAggregate::Worst : endoproto::CohortAggregate::Mean,
+                       init_path, out_path, history_path, report_path};
+      return run_cohort_level1(cohort, ga, l1, control, mpi ? &*mpi : nullptr, common);
+    }
     if (target_branch) target.branch = *target_branch;
     if (!target_text.empty()) target.point_mm = endoproto::cli::parse_point("--target", target_text);
 

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -259,26 +260,25 @@ std::string history_csv_text(const std::vector<GenerationRecord>& history) {
   return out;
 }
 
-std::string level1_report_json_text(const Level1RunInfo& info) {
-  const Level1Objective& o = *info.objective;
-  const GaSettings& s = *info.settings;
-  const GaResult& r = *info.result;
-  const Level1Figures best = o.figures(r.best.genome, r.best.evaluation);
-  const Level1Settings& l1 = o.settings();
-  const Trajectory& t = o.follower().trajectory();
-  using json = nlohmann::ordered_json;
-  json j = report_header(1, s, r, info.threads, info.ranks);
-  j["best"] = {{"f", best.f},
-               {"n_links", best.n_links},
-               {"link_lengths_mm", best.link_lengths_mm},
-               {"total_length_mm", best.total_length_mm},
-               {"reached_index", best.reached_index},
-               {"target_index", best.target_index},
-               {"reached_target", best.reached_index >= best.target_index},
-               {"max_distance_mm", best.max_distance_mm},
-               {"mean_distance_mm", best.mean_distance_mm},
-               {"dist", best.dist},
-               {"good", best.good}};
+namespace {
+
+// A level-1 candidate's figures, as the report's "best" and a cohort's cases carry them.
+ordered_json level1_figures_json(const Level1Figures& best) {
+  return {{"f", best.f},
+          {"n_links", best.n_links},
+          {"link_lengths_mm", best.link_lengths_mm},
+          {"total_length_mm", best.total_length_mm},
+          {"reached_index", best.reached_index},
+          {"target_index", best.target_index},
+          {"reached_target", best.reached_index >= best.target_index},
+          {"max_distance_mm", best.max_distance_mm},
+          {"mean_distance_mm", best.mean_distance_mm},
+          {"dist", best.dist},
+          {"good", best.good}};
+}
+
+// The level-1 objective's and the search's settings.
+void level1_settings_json(ordered_json& j, const Level1Settings& l1, const GaSettings& s) {
   j["objective"] = {{"f", "good * i * exp(-k * dist)"},
                     {"good", "(2/pi) * (pi - arctan(k * (n_links - n_max)))"},
                     {"k", l1.k},
@@ -301,7 +301,69 @@ std::string level1_report_json_text(const Level1RunInfo& info) {
              {"elite_count", s.elite_count},
              {"stagnation_generations", s.stagnation_generations},
              {"stagnation_epsilon", s.stagnation_epsilon}};
+}
+
+}  // namespace
+
+std::string level1_report_json_text(const Level1RunInfo& info) {
+  const Level1Objective& o = *info.objective;
+  const GaSettings& s = *info.settings;
+  const GaResult& r = *info.result;
+  const Level1Figures best = o.figures(r.best.genome, r.best.evaluation);
+  const Trajectory& t = o.follower().trajectory();
+  using json = nlohmann::ordered_json;
+  json j = report_header(1, s, r, info.threads, info.ranks);
+  j["best"] = level1_figures_json(best);
+  level1_settings_json(j, o.settings(), s);
   j["trajectory"] = trajectory_json(t, info.centreline);
+  j["init"] = info.init.empty() ? json(nullptr) : json(info.init);
+  return j.dump(2) + "\n";
+}
+
+std::string cohort_level1_report_json_text(const CohortRunInfo& info) {
+  const CohortLevel1Objective& o = *info.objective;
+  const GaSettings& s = *info.settings;
+  const GaResult& r = *info.result;
+  using json = nlohmann::ordered_json;
+  json j = report_header(1, s, r, info.threads, info.ranks);
+  j["aggregate"] = o.aggregate() == CohortAggregate::Worst ? "worst" : "mean";
+  j["cases_file"] = info.cases_file;
+  // The best design's figures on each case, and their spread over the cases.
+  std::vector<Level1Figures> per_case;
+  for (int c = 0; c < o.case_count(); ++c)
+    per_case.push_back(o.case_objective(c).figures(r.best.genome, o.case_evaluation(r.best.evaluation, c)));
+  const Level1Figures& first = per_case.front();
+  j["best"] = {{"score", r.best.evaluation.fitness},
+               {"n_links", first.n_links},
+               {"link_lengths_mm", first.link_lengths_mm},
+               {"total_length_mm", first.total_length_mm},
+               {"reached_every_target", std::all_of(per_case.begin(), per_case.end(), [](const Level1Figures& f) {
+                  return f.reached_index >= f.target_index;
+                })}};
+  json cases = json::array();
+  for (int c = 0; c < o.case_count(); ++c) {
+    json k = {{"name", o.case_name(c)}, {"score", CohortLevel1Objective::case_score(o.case_objective(c), per_case[c].f)}};
+    k.update(level1_figures_json(per_case[c]));
+    k.erase("link_lengths_mm");
+    k.erase("n_links");
+    k.erase("total_length_mm");
+    k["trajectory"] = trajectory_json(o.case_objective(c).follower().trajectory(), info.centrelines[c]);
+    cases.push_back(k);
+  }
+  j["cases"] = cases;
+  json spread;
+  for (const char* name : {"score", "f", "reached_index", "max_distance_mm", "mean_distance_mm", "dist"}) {
+    double lo = 0.0, hi = 0.0, sum = 0.0;
+    for (std::size_t c = 0; c < cases.size(); ++c) {
+      const double v = cases[c][name].get<double>();
+      lo = c == 0 ? v : std::min(lo, v);
+      hi = c == 0 ? v : std::max(hi, v);
+      sum += v;
+    }
+    spread[name] = {{"min", lo}, {"mean", sum / double(cases.size())}, {"max", hi}};
+  }
+  j["spread"] = spread;
+  level1_settings_json(j, o.case_objective(0).settings(), s);
   j["init"] = info.init.empty() ? json(nullptr) : json(info.init);
   return j.dump(2) + "\n";
 }

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "formats/chain_design.hpp"
+#include "stages/optimise/cohort_objective.hpp"
 #include "stages/optimise/genetic_algorithm.hpp"
 #include "stages/optimise/level1_objective.hpp"
 #include "stages/optimise/mechanical_objective.hpp"
@@ -34,6 +35,24 @@ struct Level1RunInfo {
   std::string init;                // --init path or empty
 };
 std::string level1_report_json_text(const Level1RunInfo& info);
+
+// endoproto-optimise --cases at level 1: the header keys, aggregate ("mean" or "worst"),
+// cases_file, best {score (the aggregate of the cases' scores), n_links, link_lengths_mm,
+// total_length_mm, reached_every_target}, cases [{name, score (f / target_index,
+// cohort_objective.hpp), the level-1 best keys but the lengths, trajectory}] (the best design on
+// each case, in case order) and spread {score, f, reached_index, max_distance_mm,
+// mean_distance_mm, dist: {min, mean, max} over the cases}.
+struct CohortRunInfo {
+  const CohortLevel1Objective* objective = nullptr;
+  const GaSettings* settings = nullptr;
+  const GaResult* result = nullptr;
+  int threads = 0;
+  int ranks = 1;
+  std::string cases_file;                // input path, for the record
+  std::vector<std::string> centrelines;  // per case
+  std::string init;
+};
+std::string cohort_level1_report_json_text(const CohortRunInfo& info);
 
 // Levels 2 and 3. BEST.json is the decoded best candidate (mechanical_genes.hpp). The report
 // has the level-1 keys (best.f, n_links, link_lengths_mm, total_length_mm, reached_index,

@@ -1,0 +1,62 @@
+#include "stages/optimise/cohort_objective.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace endoproto {
+
+CohortLevel1Objective::CohortLevel1Objective(std::vector<std::unique_ptr<Level1Objective>> cases,
+                                             std::vector<std::string> names, CohortAggregate aggregate)
+    : cases_(std::move(cases)), names_(std::move(names)), aggregate_(aggregate) {
+  if (cases_.empty() || cases_.size() != names_.size()) throw std::invalid_argument("cases: expected one name a case");
+  per_case_ = 1 + cases_.front()->figure_names().size();
+}
+
+std::vector<std::string> CohortLevel1Objective::figure_names() const {
+  std::vector<std::string> out;
+  for (std::size_t c = 0; c < cases_.size(); ++c) {
+    out.push_back(names_[c] + ".f");
+    for (const std::string& n : cases_[c]->figure_names()) out.push_back(names_[c] + "." + n);
+  }
+  return out;
+}
+
+void CohortLevel1Objective::prepare_workers(int workers) {
+  for (auto& o : cases_) o->prepare_workers(workers);
+}
+
+double CohortLevel1Objective::case_score(const Level1Objective& o, double f) {
+  return f / static_cast<double>(o.follower().trajectory().target_index);
+}
+
+double CohortLevel1Objective::combine(const std::vector<double>& fitness, CohortAggregate aggregate) {
+  if (aggregate == CohortAggregate::Worst) return *std::min_element(fitness.begin(), fitness.end());
+  double sum = 0.0;
+  for (double f : fitness) sum += f;  // in case order: the same sum for any evaluator
+  return sum / static_cast<double>(fitness.size());
+}
+
+Evaluation CohortLevel1Objective::evaluate(const Genome& genome, const EvaluationContext& context) const {
+  Evaluation out;
+  out.figures.reserve(per_case_ * cases_.size());
+  std::vector<double> score;
+  for (const auto& o : cases_) {
+    // Level 1 draws nothing from the stream; each case still gets the design's own stream.
+    const Evaluation e = o->evaluate(genome, context);
+    score.push_back(case_score(*o, e.fitness));
+    out.figures.push_back(e.fitness);
+    out.figures.insert(out.figures.end(), e.figures.begin(), e.figures.end());
+  }
+  out.fitness = combine(score, aggregate_);
+  return out;
+}
+
+Evaluation CohortLevel1Objective::case_evaluation(const Evaluation& cohort, int c) const {
+  const auto first = cohort.figures.begin() + static_cast<std::ptrdiff_t>(per_case_ * c);
+  Evaluation e;
+  e.fitness = *first;
+  e.figures.assign(first + 1, first + static_cast<std::ptrdiff_t>(per_case_));
+  return e;
+}
+
+}  // namespace endoproto

@@ -1,0 +1,51 @@
+// One design scored over a cohort of cases (stages/optimise/cohort_cases.hpp): the objective of
+// endoproto-optimise --cases. Each case has its own level-1 objective (its trajectory, the same
+// settings, hence the same genome layout); a design's fitness is the mean or the worst of the
+// cases' scores, formed in case order, so it is the same whichever thread or rank evaluates.
+// A case's score is its f over its target's index, good * (i / target_index) * exp(-k dist), in
+// [0, 3]: f itself grows with the count of trajectory points to the target (i), so that the worst
+// f would be the shortest duct's, whatever the design does in the others. Figures: per case, in
+// case order, the case's f then its objective's figures.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "stages/optimise/cohort_cases.hpp"
+#include "stages/optimise/level1_objective.hpp"
+
+namespace endoproto {
+
+class CohortLevel1Objective : public Objective {
+ public:
+  // `cases` and `names` in case order, at least one, each built with the same Level1Settings.
+  CohortLevel1Objective(std::vector<std::unique_ptr<Level1Objective>> cases, std::vector<std::string> names,
+                        CohortAggregate aggregate);
+
+  const GenomeLayout& layout() const override { return cases_.front()->layout(); }
+  std::vector<std::string> figure_names() const override;
+  void prepare_workers(int workers) override;
+  Evaluation evaluate(const Genome& genome, const EvaluationContext& context) const override;
+  // The phenotype distance depends on the settings alone, not on the trajectory: case 0's.
+  double distance(const Genome& a, const Genome& b) const override { return cases_.front()->distance(a, b); }
+
+  int case_count() const { return static_cast<int>(cases_.size()); }
+  const Level1Objective& case_objective(int c) const { return *cases_[c]; }
+  const std::string& case_name(int c) const { return names_[c]; }
+  CohortAggregate aggregate() const { return aggregate_; }
+  // Case c's own evaluation, taken out of a cohort evaluation's figures.
+  Evaluation case_evaluation(const Evaluation& cohort, int c) const;
+  // f / target_index: a case's score, comparable between ducts.
+  static double case_score(const Level1Objective& o, double f);
+  // Mean or worst of per-case scores, in case order.
+  static double combine(const std::vector<double>& fitness, CohortAggregate aggregate);
+
+ private:
+  std::vector<std::unique_ptr<Level1Objective>> cases_;
+  std::vector<std::string> names_;
+  CohortAggregate aggregate_;
+  std::size_t per_case_ = 0;  // figures per case: 1 + the case objective's
+};
+
+}  // namespace endoproto
