@@ -36,19 +36,34 @@ double CohortLevel1Objective::combine(const std::vector<double>& fitness, Cohort
   return sum / static_cast<double>(fitness.size());
 }
 
-Evaluation CohortLevel1Objective::evaluate(const Genome& genome, const EvaluationContext& context) const {
+Evaluation CohortLevel1Objective::evaluate_unit(const Genome& genome, int unit, const EvaluationContext& context) const {
+  // Level 1 draws nothing from the stream; each case still gets the design's own stream.
+  const Level1Objective& o = *cases_[static_cast<std::size_t>(unit)];
+  const Evaluation e = o.evaluate(genome, context);
   Evaluation out;
-  out.figures.reserve(per_case_ * cases_.size());
+  out.fitness = case_score(o, e.fitness);
+  out.figures.reserve(per_case_);
+  out.figures.push_back(e.fitness);
+  out.figures.insert(out.figures.end(), e.figures.begin(), e.figures.end());
+  return out;
+}
+
+Evaluation CohortLevel1Objective::combine_units(std::vector<Evaluation> units) const {
+  Evaluation out;
+  out.figures.reserve(per_case_ * units.size());
   std::vector<double> score;
-  for (const auto& o : cases_) {
-    // Level 1 draws nothing from the stream; each case still gets the design's own stream.
-    const Evaluation e = o->evaluate(genome, context);
-    score.push_back(case_score(*o, e.fitness));
-    out.figures.push_back(e.fitness);
-    out.figures.insert(out.figures.end(), e.figures.begin(), e.figures.end());
+  for (const Evaluation& u : units) {
+    score.push_back(u.fitness);
+    out.figures.insert(out.figures.end(), u.figures.begin(), u.figures.end());
   }
   out.fitness = combine(score, aggregate_);
   return out;
+}
+
+Evaluation CohortLevel1Objective::evaluate(const Genome& genome, const EvaluationContext& context) const {
+  std::vector<Evaluation> units;
+  for (int c = 0; c < case_count(); ++c) units.push_back(evaluate_unit(genome, c, context));
+  return combine_units(std::move(units));
 }
 
 Evaluation CohortLevel1Objective::case_evaluation(const Evaluation& cohort, int c) const {

@@ -27,6 +27,10 @@ class CohortLevel1Objective : public Objective {
   std::vector<std::string> figure_names() const override;
   void prepare_workers(int workers) override;
   Evaluation evaluate(const Genome& genome, const EvaluationContext& context) const override;
+  // A unit is the design on one case: fitness its score, figures the case's f and figures.
+  int units() const override { return case_count(); }
+  Evaluation evaluate_unit(const Genome& genome, int unit, const EvaluationContext& context) const override;
+  Evaluation combine_units(std::vector<Evaluation> units) const override;
   // The phenotype distance depends on the settings alone, not on the trajectory: case 0's.
   double distance(const Genome& a, const Genome& b) const override { return cases_.front()->distance(a, b); }
 

@@ -112,6 +112,15 @@ bool stagnated(const GaSettings& s, const std::vector<GenerationRecord>& history
 
 }  // namespace
 
+Evaluation evaluate_unit_slot(const Objective& objective, const Genome& genome, std::uint64_t seed, int generation,
+                              std::uint64_t unit_slot, int worker) {
+  const auto units = static_cast<std::uint64_t>(objective.units());
+  RandomStream rng(seed, static_cast<std::uint64_t>(generation), unit_slot / units, StreamPurpose::Evaluate);
+  const EvaluationContext context{&rng, worker};
+  return units == 1 ? objective.evaluate(genome, context)
+                    : objective.evaluate_unit(genome, static_cast<int>(unit_slot % units), context);
+}
+
 GaResult run_genetic_algorithm(Objective& objective, const GaSettings& s, const std::vector<Genome>& initial,
                                const std::function<void(const GenerationRecord&)>& on_generation) {
   GaHooks hooks;
@@ -151,16 +160,35 @@ GaResult run_genetic_algorithm(Objective& objective, const GaSettings& s, const 
   BatchEvaluator& evaluator = hooks.evaluator ? *hooks.evaluator : local;
   objective.prepare_workers(evaluator.workers());
 
-  // Evaluates the batch's slots of `individuals` for generation g, whoever evaluates them.
+  // Evaluates the batch's slots of `individuals` for generation g, whoever evaluates them. An
+  // objective of several units is handed over unit by unit (slot * units + unit), each unit a
+  // copy of its individual's genome, and each individual's units combined in unit order.
+  const std::size_t units = static_cast<std::size_t>(objective.units());
+  std::vector<Individual> unit_work;
   const auto evaluate_all = [&](std::vector<Individual>& individuals, int g, std::vector<std::size_t> slots) {
-    EvaluationBatch batch{g, &individuals, std::move(slots)};
+    std::vector<Individual>& work = units == 1 ? individuals : unit_work;
+    EvaluationBatch batch{g, &work, {}};
+    if (units == 1) {
+      batch.slots = slots;
+    } else {
+      work.resize(individuals.size() * units);
+      for (std::size_t slot : slots)
+        for (std::size_t u = 0; u < units; ++u) {
+          work[slot * units + u].genome = individuals[slot].genome;
+          batch.slots.push_back(slot * units + u);
+        }
+    }
     evaluator.evaluate(batch, [&](std::size_t i, int worker) {
-      const std::size_t slot = batch.slots[i];
-      Individual& ind = individuals[slot];
-      RandomStream rng(s.seed, static_cast<std::uint64_t>(g), slot, StreamPurpose::Evaluate);
-      ind.evaluation = objective.evaluate(ind.genome, EvaluationContext{&rng, worker});
+      Individual& ind = work[batch.slots[i]];
+      ind.evaluation = evaluate_unit_slot(objective, ind.genome, s.seed, g, batch.slots[i], worker);
     });
-    for (std::size_t slot : batch.slots)
+    if (units > 1)
+      for (std::size_t slot : slots) {
+        std::vector<Evaluation> parts;
+        for (std::size_t u = 0; u < units; ++u) parts.push_back(std::move(work[slot * units + u].evaluation));
+        individuals[slot].evaluation = objective.combine_units(std::move(parts));
+      }
+    for (std::size_t slot : slots)
       if (!std::isfinite(individuals[slot].evaluation.fitness))
         throw std::runtime_error("objective returned a non-finite fitness for generation " + std::to_string(g) +
                                  " slot " + std::to_string(slot));

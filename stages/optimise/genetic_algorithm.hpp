@@ -106,6 +106,12 @@ class BatchEvaluator {
   virtual void evaluate(EvaluationBatch& batch, const std::function<void(std::size_t, int)>& evaluate_here) = 0;
 };
 
+// The evaluation of unit slot `unit_slot` = slot * objective.units() + unit of a generation (a
+// batch's slots when the objective has several units), with the slot's stream (seed,
+// generation, slot, Evaluate): the same wherever it runs.
+Evaluation evaluate_unit_slot(const Objective& objective, const Genome& genome, std::uint64_t seed, int generation,
+                              std::uint64_t unit_slot, int worker);
+
 struct GaHooks {
   std::function<void(const GenerationRecord&)> on_generation;  // progress display
   std::function<void(const GaState&)> on_state;                 // after each generation: a checkpoint

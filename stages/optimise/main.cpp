@@ -110,7 +110,8 @@ int run_cohort_level1(const CohortRun& run, const endoproto::GaSettings& ga, end
   }
   endoproto::CohortLevel1Objective objective(std::move(objectives), names, run.aggregate);
   // The figures grow with the cases: the estimate counts them.
-  endoproto::check_memory(objective.layout(), static_cast<int>(objective.figure_names().size()), ga, control);
+  endoproto::check_memory(objective.layout(), static_cast<int>(objective.figure_names().size()), ga, control,
+                          objective.units());
   const std::vector<endoproto::Genome> initial =
       endoproto::initial_genomes(init, objective.case_objective(0), ga.population);
   char l1_text[200];

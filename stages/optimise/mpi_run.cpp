@@ -275,8 +275,7 @@ int MpiRun::serve(Objective& objective, const GaSettings& settings, int threads)
         ByteWriter out;
         int tag = kResult;
         try {
-          RandomStream rng(settings.seed, static_cast<std::uint64_t>(t.generation), t.slot, StreamPurpose::Evaluate);
-          const Evaluation e = objective.evaluate(t.genome, EvaluationContext{&rng, w});
+          const Evaluation e = evaluate_unit_slot(objective, t.genome, settings.seed, t.generation, t.slot, w);
           out.put<std::uint64_t>(t.id);
           out.put(e);
         } catch (const std::exception& e) {

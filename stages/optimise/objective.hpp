@@ -41,6 +41,16 @@ class Objective {
   // context's stream.
   virtual Evaluation evaluate(const Genome& genome, const EvaluationContext& context) const = 0;
 
+  // An evaluation may split into units of work (a cohort: one design on one case), which a run
+  // spreads over threads and ranks as it does whole evaluations; combine_units forms the
+  // design's evaluation from its units', given in unit order, so the result does not depend on
+  // who evaluated what. Default: one unit, the evaluation itself.
+  virtual int units() const { return 1; }
+  virtual Evaluation evaluate_unit(const Genome& genome, int /*unit*/, const EvaluationContext& context) const {
+    return evaluate(genome, context);
+  }
+  virtual Evaluation combine_units(std::vector<Evaluation> units) const { return std::move(units.front()); }
+
   // Distance between two genomes as the objective sees them, in [0, 1], for the population's
   // diversity. Default: genome_distance over all genes.
   virtual double distance(const Genome& a, const Genome& b) const { return genome_distance(layout(), a, b); }

@@ -47,11 +47,13 @@ std::string run_key(int level, const GaSettings& s, const std::vector<std::pair<
   return k;
 }
 
-void check_memory(const GenomeLayout& layout, int figures, const GaSettings& settings, const RunControl& c) {
+void check_memory(const GenomeLayout& layout, int figures, const GaSettings& settings, const RunControl& c,
+                  int units) {
   RunMemorySettings m;
   m.population = settings.population;
   m.generations = settings.generations;
   m.figures = figures;
+  m.units = units;
   m.population_out = c.population_out;
   m.checkpoint = !c.checkpoint_path.empty() || !c.resume_path.empty();
   m.ranks = run_ranks(c);
@@ -63,7 +65,7 @@ std::optional<GaResult> run_controlled(Objective& objective, const GaSettings& s
                                        const std::vector<Genome>& initial,
                                        const std::function<void(const GenerationRecord&)>& on_generation,
                                        const RunControl& c, int* worker_exit) {
-  check_memory(objective.layout(), static_cast<int>(objective.figure_names().size()), settings, c);
+  check_memory(objective.layout(), static_cast<int>(objective.figure_names().size()), settings, c, objective.units());
 
   const int threads = settings.threads > 0 ? settings.threads : available_cpus();
   std::unique_ptr<BatchEvaluator> distributed;

@@ -33,9 +33,10 @@ struct RunControl {
 inline int run_ranks(const RunControl& c) { return c.mpi ? c.mpi->size() : 1; }
 
 // Refuses (std::runtime_error, one line) a run whose estimated peak exceeds the memory budget
-// (cli::memory_budget_mb), for genomes of `layout` with `figures` figures: called before the
-// population's genomes are made.
-void check_memory(const GenomeLayout& layout, int figures, const GaSettings& settings, const RunControl& control);
+// (cli::memory_budget_mb), for genomes of `layout` with `figures` figures, evaluated in `units`
+// units (Objective::units): called before the population's genomes are made.
+void check_memory(const GenomeLayout& layout, int figures, const GaSettings& settings, const RunControl& control,
+                  int units = 1);
 
 // Runs the search: on rank 0 (or without MPI) returns its result; on another rank serves
 // evaluations and returns nullopt, with the exit code in *worker_exit.

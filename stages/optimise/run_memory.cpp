@@ -30,6 +30,8 @@ double estimate_run_memory_mb(const GenomeLayout& layout, const RunMemorySetting
   if (s.population_out) bytes += n * (3.0 * (bits + 20.0 * (ints + reals + s.figures)) + 80.0 * 8.0 + 48.0 * bits / 3.0);
   // A checkpoint's bytes, made from the state while it is held.
   if (s.checkpoint) bytes += n * (bits + 8.0 * (ints + reals + s.figures) + 40.0);
+  if (s.units > 1)
+    bytes += n * s.units * (sizeof(Individual) - sizeof(Genome) + genome + block(8.0 * s.figures / s.units));
   bytes += double(s.generations + 1) * (sizeof(GenerationRecord) + 160.0);
   bytes += double(s.ranks) * 64.0 * 1024.0;
   return s.base_mb + bytes / (1024.0 * 1024.0);

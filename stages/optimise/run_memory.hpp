@@ -6,6 +6,7 @@
 //                structs around them; plus the initial genomes, the slot lists and, for
 //                --population-out, the JSON text and document of the last population; for
 //                --checkpoint, the state's bytes
+//   units        (--cases) per individual and case a copy of the genome and the case's figures
 //   generations  the history (a record and a CSV line each)
 //   ranks        (MPI) the master's per-rank message buffers
 // on top of the program's base (memory_model("endoproto-optimise"): libraries and the grid).
@@ -25,6 +26,7 @@ struct RunMemorySettings {
   int population = 0;
   int generations = 0;
   int figures = 0;  // the objective's figure count
+  int units = 1;    // Objective::units: beyond 1, a generation's units are copies of its genomes
   bool population_out = false;
   bool checkpoint = false;
   int ranks = 1;

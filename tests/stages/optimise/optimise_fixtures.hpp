@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,15 @@ inline Centreline centreline_from(const std::vector<std::vector<Eigen::Vector3d>
   }
   build_nodes(c);
   return c;
+}
+
+inline bool have_mpirun() { return std::filesystem::exists("/usr/bin/mpirun"); }
+
+// mpirun as root, on this machine only, over shared memory.
+inline std::string mpirun(const std::string& options) {
+  return "OMPI_MCA_btl=self,vader OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 "
+         "/usr/bin/mpirun --allow-run-as-root --bind-to none " +
+         options + " ";
 }
 
 inline std::string shared_data(const std::string& name) {

@@ -159,6 +159,25 @@ TEST(OptimiseCohortCli, OneAndTwoThreadsGiveByteIdenticalOutputs) {
   EXPECT_EQ(a.dump(), b.dump());
 }
 
+// The units of work (a design on a case) spread over 3 ranks of 2 threads: the outputs of one
+// thread, less timings, rates, threads and ranks.
+TEST(OptimiseCohortCli, MpiRanksGiveTheOutputsOfOneThread) {
+  if (!endoproto::testing::have_mpirun()) GTEST_SKIP() << "no /usr/bin/mpirun (scripts/install-deps installs openmpi-bin)";
+  const std::string args = " --cases '" + cases_file().string() + "' --aggregate worst" + kSearch;
+  const RunResult one = run(args + " --threads 1" + outputs("worst-t1"));
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const RunResult three = endoproto::testing::run_shell(
+      endoproto::testing::mpirun("-np 3") + "'" + endoproto::testing::program_path("endoproto-optimise").string() + "'" +
+      args + " --threads 2" + outputs("worst-np3"));
+  ASSERT_EQ(three.exit_code, 0) << three.err;
+  EXPECT_EQ(read_all(dir() / "worst-np3-best.json"), read_all(dir() / "worst-t1-best.json"));
+  nlohmann::json a = report("worst-np3"), b = report("worst-t1");
+  EXPECT_EQ(a["ranks"], 3);
+  for (nlohmann::json* j : {&a, &b})
+    for (const char* key : {"wall_time_s", "evaluations_per_s", "cpu_time_s", "threads", "ranks"}) j->erase(key);
+  EXPECT_EQ(a.dump(), b.dump());
+}
+
 TEST(OptimiseCohortCli, BadCasesFileIsOneLineNamingTheFieldAndWritesNothing) {
   const fs::path cl = cases_file().parent_path() / "straight.csv";
   struct Bad {

@@ -132,14 +132,8 @@ std::string mechanical(int level, int generations = 2) {
   return a;
 }
 
-bool have_mpirun() { return fs::exists("/usr/bin/mpirun"); }
-
-// mpirun as root, on this machine only, over shared memory.
-std::string mpirun(const std::string& options) {
-  return "OMPI_MCA_btl=self,vader OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 "
-         "/usr/bin/mpirun --allow-run-as-root --bind-to none " +
-         options + " ";
-}
+using endoproto::testing::have_mpirun;
+using endoproto::testing::mpirun;
 
 }  // namespace
 
