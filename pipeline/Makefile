@@ -1,7 +1,7 @@
 # The endoproto pipeline: every artefact of a case is a target under out/<case>/, rebuilt only
 # when an executable or script it uses, an input, or a parameter that affects it changes.
 #
-#   make -C pipeline                        all artefacts of the default case, samples/cases/helix.mk
+#   make -C pipeline                        all artefacts of the default case, samples/cases/s-tube.mk
 #   make -C pipeline CASE=s-tube            all artefacts of samples/cases/s-tube.mk
 #   make -C pipeline CASE=aorta -j2         the real MR angiogram case
 #   make -C pipeline CASE=s-tube clean
@@ -10,7 +10,7 @@
 # A case file (samples/cases/<case>.mk, or CASE_FILE=path) sets the variables documented in
 # samples/cases/README.md; any of them can also be given on the command line.
 
-CASE ?= helix
+CASE ?= s-tube
 TOP := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))/..)
 CASE_FILE ?= $(TOP)/samples/cases/$(CASE).mk
 BIN ?= $(TOP)/build/bin
@@ -50,6 +50,8 @@ GA_ARGS_1 ?= $(GA_ARGS)
 GA_ARGS_2 ?= $(GA_ARGS)
 GA_ARGS_3 ?= $(GA_ARGS)
 OPT_CONTROLLER ?= follow
+# A duct-motion specification (samples/motions/*.json): each controller also runs in the moving duct.
+DUCT_MOTION ?=
 # The optimiser's launcher, e.g. `mpirun -np 2` or `srun`: it changes no result, so it is in no
 # parameter stamp (a new launcher reruns nothing).
 OPT_LAUNCH ?=
@@ -182,6 +184,22 @@ $(OUT)/sim/%.json: $(GRID) $(CL) $(DESIGN) $(SIMULATE) $(SIM_STAMP)
 	$(TIMED) $(T)/simulate-$*.s $(SIMULATE) --quiet --grid $(GRID) --centreline $(CL) --design $(DESIGN) \
 	  --controller $* $(SIM_ARGS) --out $(OUT)/sim/$*.csv --report $(OUT)/sim/$*.json
 	$(FOLLOW) $(OUT)/sim/$*.csv
+
+# The same runs in the moving duct (DUCT_MOTION), into sim/<controller>-moving.{csv,json}; the
+# shorter stem makes this rule win over the one above.
+ifneq ($(strip $(DUCT_MOTION)),)
+ifeq ($(wildcard $(DUCT_MOTION)),)
+$(error case $(CASE): duct-motion specification $(DUCT_MOTION) is missing)
+endif
+ALL += $(foreach c,$(CONTROLLERS),$(OUT)/sim/$(c)-moving.csv $(OUT)/sim/$(c)-moving.json)
+$(OUT)/sim/%-moving.json: $(GRID) $(CL) $(DESIGN) $(SIMULATE) $(DUCT_MOTION) $(SIM_STAMP) \
+    $(call stamp,duct-motion,$(DUCT_MOTION))
+	@mkdir -p $(@D)
+	$(TIMED) $(T)/simulate-$*-moving.s $(SIMULATE) --quiet --grid $(GRID) --centreline $(CL) --design $(DESIGN) \
+	  --controller $* $(SIM_ARGS) --duct-motion $(DUCT_MOTION) --out $(OUT)/sim/$*-moving.csv \
+	  --report $(OUT)/sim/$*-moving.json
+	$(FOLLOW) $(OUT)/sim/$*-moving.csv
+endif
 
 # ---- Optimisation levels ----------------------------------------------------------------------
 # Level 1 is geometric (the centreline only); a later level starts from the population of the one

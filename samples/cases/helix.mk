@@ -1,4 +1,4 @@
-# The default sample, the paper's story: a tortuous helical duct (1.25 turns of radius 20 mm and
+# The paper's story on a tortuous helical duct (1.25 turns of radius 20 mm and
 # pitch 80 mm, curvature radius 28 mm, lumen radius 3 mm) at 0.5 mm voxels with MRI-like noise.
 # Pushed passively, the chain bears on the outer wall of every turn; follow plans it onto the
 # centreline and the agents bend it away from the wall where their sensors feel it.

@@ -6,7 +6,10 @@ design, controllers and push), made by the pipeline up to the simulation reports
     or, in a case with a target (--target in SIM_ARGS), the run stops at the target;
   - in a case with a target, the follow controller reaches it (it plans along the centreline to
     it: the Y case's target lies in the thinner branch, which a pushed passive chain misses);
-  - the follow controller keeps the penetration under 0.05 mm (the specification's figure).
+  - the follow controller keeps the penetration under 0.05 mm (the specification's figure);
+  - in a case with a moving duct (DUCT_MOTION) and the three controllers, the paper's argument:
+    in the moving duct the agents keep the peak and the mean contact force at least 30 % below
+    follow's and passive's, and follow's peak and mean are higher than in the still duct.
 The runs' figures are printed.
 
   test_case_simulations.py --bin BUILD/bin --work DIR --shared-data DATA CASE...
@@ -40,6 +43,28 @@ def flag(args_text, name):
     return float(words[words.index(name) + 1])
 
 
+def moving_story(case, controllers, still_paths, moving_paths):
+    """The paper's argument on the case's moving duct (see the docstring); the failures."""
+    still = {c: json.load(open(p)) for c, p in zip(controllers, still_paths)}
+    moving = {c: json.load(open(p)) for c, p in zip(controllers, moving_paths)}
+    for c, rep in moving.items():
+        print(f"[{case} {c:<7} moving] reached {rep['reached_depth_mm']:.1f} mm | contact force max "
+              f"{rep['max_contact_force_N']:.4f} N mean {rep['mean_contact_force_N']:.5f} N | penetration max "
+              f"{rep['max_penetration_mm']:.4f} mm")
+    if not {"passive", "follow", "agents"} <= set(controllers):
+        return []
+    failures = []
+    for key in ("max_contact_force_N", "mean_contact_force_N"):
+        for other in ("passive", "follow"):
+            if not moving["agents"][key] <= 0.7 * moving[other][key]:
+                failures.append(f"[{case} moving] agents' {key} {moving['agents'][key]:.5f} N, not at most 0.7 of "
+                                f"{other}'s {moving[other][key]:.5f} N")
+        if not moving["follow"][key] > still["follow"][key]:
+            failures.append(f"[{case} moving] follow's {key} {moving['follow'][key]:.5f} N, not above the still "
+                            f"duct's {still['follow'][key]:.5f} N")
+    return failures
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", required=True)
@@ -59,8 +84,9 @@ def main():
         out = os.path.join(a.work, case)
         controllers = s["CONTROLLERS"].split()
         targets = [os.path.join(out, "sim", c + ".json") for c in controllers]
+        moving = [os.path.join(out, "sim", c + "-moving.json") for c in controllers] if s.get("DUCT_MOTION") else []
         cmd = ["make", "-C", os.path.join(TOP, "pipeline"), "--no-print-directory", f"CASE={case}",
-               f"BIN={a.bin}", f"OUT={out}", f"SHARED_DATA={a.shared_data}", *targets]
+               f"BIN={a.bin}", f"OUT={out}", f"SHARED_DATA={a.shared_data}", *targets, *moving]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
             failures.append(f"[{case}] make exited {r.returncode}: {r.stderr.strip().splitlines()[-3:]}")
@@ -80,6 +106,8 @@ def main():
                 failures.append(f"[{case} {c}] reached {rep['reached_depth_mm']:.1f} mm, under 95 % of {depth:.1f} mm")
             if c == "follow" and not rep["max_penetration_mm"] < 0.05:
                 failures.append(f"[{case} follow] penetration {rep['max_penetration_mm']:.4f} mm, not under 0.05 mm")
+        if moving:
+            failures += moving_story(case, controllers, targets, moving)
     for f in failures:
         print("FAIL:", f)
     if failures:
