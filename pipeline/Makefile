@@ -185,14 +185,16 @@ $(OUT)/sim/%.json: $(GRID) $(CL) $(DESIGN) $(SIMULATE) $(SIM_STAMP)
 	  --controller $* $(SIM_ARGS) --out $(OUT)/sim/$*.csv --report $(OUT)/sim/$*.json
 	$(FOLLOW) $(OUT)/sim/$*.csv
 
-# The same runs in the moving duct (DUCT_MOTION), into sim/<controller>-moving.{csv,json}; the
-# shorter stem makes this rule win over the one above.
+# The same runs in the moving duct (DUCT_MOTION), into sim/<controller>-moving.{csv,json}: a static
+# pattern rule, which takes precedence over the pattern rule above (whose stem would be
+# <controller>-moving) also under make -n, where the changed stamp is a file yet to be made.
 ifneq ($(strip $(DUCT_MOTION)),)
 ifeq ($(wildcard $(DUCT_MOTION)),)
 $(error case $(CASE): duct-motion specification $(DUCT_MOTION) is missing)
 endif
-ALL += $(foreach c,$(CONTROLLERS),$(OUT)/sim/$(c)-moving.csv $(OUT)/sim/$(c)-moving.json)
-$(OUT)/sim/%-moving.json: $(GRID) $(CL) $(DESIGN) $(SIMULATE) $(DUCT_MOTION) $(SIM_STAMP) \
+MOVING_SIMS := $(foreach c,$(CONTROLLERS),$(OUT)/sim/$(c)-moving.json)
+ALL += $(MOVING_SIMS) $(MOVING_SIMS:.json=.csv)
+$(MOVING_SIMS): $(OUT)/sim/%-moving.json: $(GRID) $(CL) $(DESIGN) $(SIMULATE) $(DUCT_MOTION) $(SIM_STAMP) \
     $(call stamp,duct-motion,$(DUCT_MOTION))
 	@mkdir -p $(@D)
 	$(TIMED) $(T)/simulate-$*-moving.s $(SIMULATE) --quiet --grid $(GRID) --centreline $(CL) --design $(DESIGN) \
