@@ -7,13 +7,16 @@ On the sample case s-tube (with a shorter push and GA budget, given on the comma
   3. with other level-1 GA settings, make -n prints exactly the optimiser's three levels and what
      depends on them (the optimised design's simulation, the convergence and joint plots, the
      report), and the dry run leaves the parameter stamps untouched;
-  4. running it rewrites exactly those artefacts (modification times), and make is again a no-op.
+  4. running it rewrites exactly those artefacts (modification times), and make is again a no-op;
+  5. the case's moving duct (DUCT_MOTION) gave sim/<controller>-moving.{csv,json}, and another
+     specification file makes make -n print exactly the three moving runs and the report.
 
   test_pipeline_make.py --bin BUILD/bin --work DIR
 The report it leaves in DIR/out/report.html is the fixture of test_report_chromium.py.
 """
 import argparse
 import os
+import shutil
 import subprocess
 import sys
 
@@ -78,7 +81,8 @@ def main():
                  "sim/follow.csv", "sim/agents.csv", "opt/level1.json", "opt/level1-history.csv",
                  "opt/level2.json", "opt/level3.json", "opt/level3-history.csv", "sim/optimised.csv",
                  "pictures/slices/slices.json", "pictures/joints-follow.png", "pictures/joints-agents.png",
-                 "pictures/convergence-1.png", "pictures/convergence-3.png", "report.html"]:
+                 "pictures/convergence-1.png", "pictures/convergence-3.png", "report.html",
+                 "sim/passive-moving.csv", "sim/follow-moving.json", "sim/agents-moving.json"]:
         if not os.path.isfile(os.path.join(out, name)):
             failures.append(f"artefact {name} missing after make")
 
@@ -118,6 +122,14 @@ def main():
             failures.append(f"new GA settings did not rewrite {k}")
     if make(args, out, GA_B, "-q", check=False).returncode != 0:
         failures.append("make -q after the rerun: not up to date")
+
+    # 5. Another duct-motion specification (the same motion in another file): the moving runs only.
+    other_motion = os.path.join(os.path.abspath(args.work), "motion.json")
+    shutil.copyfile(os.path.join(TOP, "samples", "motions", "breathing-z-10mm.json"), other_motion)
+    dry = commands(make(args, out, GA_B, f"DUCT_MOTION={other_motion}", "-n").stdout)
+    expected = sorted(["endoproto-simulate"] * 3 + ["make-report"])
+    if sorted(dry) != expected:
+        failures.append(f"make -n with another DUCT_MOTION would run {sorted(dry)}, expected {expected}")
 
     for f in failures:
         print("FAIL:", f)
