@@ -162,7 +162,7 @@ TEST(WindingNumber, HierarchicalMatchesTheExactSumAroundASphere) {
     worst = std::max(worst, std::abs(fast.at(p) - exact));
     // Off the surface the exact value is 0 or 1.
     const double r = (p - Vector3d(0.3, -0.2, 0.1)).norm();
-    if (std::abs(r - 10.0) > 0.1) EXPECT_NEAR(exact, r < 10.0 ? 1.0 : 0.0, 1e-9);
+    if (std::abs(r - 10.0) > 0.1) { EXPECT_NEAR(exact, r < 10.0 ? 1.0 : 0.0, 1e-9); }
   }
   // Far field with beta = 2: measured 0.065 here; the side needs only < 0.5.
   EXPECT_LT(worst, 0.1);

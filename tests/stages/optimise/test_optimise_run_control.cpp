@@ -174,7 +174,7 @@ TEST(OptimiseRunControl, AResumedRunEqualsTheUninterruptedOne) {
   const std::string checkpointed = common + " --checkpoint " + q(killed_cp);
   const RunResult k = sh(program() + checkpointed + outputs("killed"), kill_early);
   EXPECT_TRUE(k.killed_by_us || k.exit_code == 0);
-  if (k.killed_by_us) EXPECT_FALSE(any_output("killed"));
+  if (k.killed_by_us) { EXPECT_FALSE(any_output("killed")); }
   const RunResult again = sh(program() + checkpointed + " --resume " + q(killed_cp) + outputs("killed"));
   ASSERT_EQ(again.exit_code, 0) << again.err;
   expect_same_outputs("whole", "killed");

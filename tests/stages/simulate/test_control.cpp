@@ -185,7 +185,7 @@ void check_agents(const Runs& r, bool must_be_loaded) {
   EXPECT_TRUE(r.agents.r.reached_target);
   const double threshold = ChainDesign{}.controller.agents.threshold_N;  // the runs' design
   const bool loaded = r.passive.r.mean_contact_force_N >= threshold;
-  if (must_be_loaded) EXPECT_TRUE(loaded) << "the passive chain does not load this duct's wall";
+  if (must_be_loaded) { EXPECT_TRUE(loaded) << "the passive chain does not load this duct's wall"; }
   if (loaded) {
     EXPECT_LE(r.agents.r.max_contact_force_N, 0.7 * r.passive.r.max_contact_force_N);
     EXPECT_LE(r.agents.r.mean_contact_force_N, 0.7 * r.passive.r.mean_contact_force_N);
