@@ -86,9 +86,10 @@ struct Columns {
 std::optional<Columns> columns_from_header(const std::vector<std::string_view>& header) {
   static const std::array<std::pair<std::array<const char*, 3>, Frame>, 3> kNames{{
       {{"x", "y", "z"}, Frame::LPS}, {{"l", "p", "s"}, Frame::LPS}, {{"r", "a", "s"}, Frame::RAS}}};
-  for (const auto& [names, frame] : kNames) {
+  for (const auto& entry : kNames) {
+    const std::array<const char*, 3>& names = entry.first;  // a plain reference: lambdas may capture it
     Columns c;
-    c.frame = frame;
+    c.frame = entry.second;
     bool all = true;
     for (std::size_t a = 0; a < 3 && all; ++a) {
       const auto it = std::find_if(header.begin(), header.end(), [&](std::string_view h) { return unquote(h) == names[a]; });
