@@ -276,7 +276,8 @@ std::vector<std::vector<Index>> minimal_paths(const Roi& r, const std::vector<fl
   for (size_t s = 1; s < seeds.size(); ++s)
     if (!target[static_cast<size_t>(seeds[s])] && seeds[s] != seeds[0]) target[static_cast<size_t>(seeds[s])] = 1, ++left;
   while (!heap.empty() && left > 0) {
-    const auto [dv, v] = heap.top();
+    const float dv = heap.top().first;  // plain variables: the lambda below captures dv
+    const Index v = heap.top().second;
     heap.pop();
     if (done[static_cast<size_t>(v)]) continue;
     done[static_cast<size_t>(v)] = 1;
@@ -455,7 +456,8 @@ std::vector<std::int32_t> nearest_path_point(const Roi& r, const std::vector<Pat
   }
   std::vector<std::uint8_t> done(r.I.size(), 0);
   while (!heap.empty()) {
-    const auto [dv, v] = heap.top();
+    const float dv = heap.top().first;  // plain variables: the lambda below captures dv
+    const Index v = heap.top().second;
     heap.pop();
     if (done[static_cast<size_t>(v)]) continue;
     done[static_cast<size_t>(v)] = 1;
