@@ -1,39 +1,15 @@
 // Level 1 of the optimisation: geometric (Dumont, Kuhl, Bidaud, ISR 2002, section 2.3.4,
-// equations 1 and 2). A candidate is a chain of link lengths; it is pushed kinematically along
-// the trajectory (trajectory_follower.hpp) and scored by
+// equations 1 and 2). A chain of link lengths is pushed kinematically along the trajectory
+// (trajectory_follower.hpp) and scored by
 //     f = good * i * exp(-k * dist),   good = (2 / pi) * (pi - arctan(k * (n_links - n_max)))
-// with i the highest trajectory point index reached by the head (saturated at the target's), and
-// dist the sum over the progression of the gaps between the chain and the trajectory.
-//
-// Genome (genome.hpp layout): one integer gene n_links in [1, max_links], then max_links bit
-// genes of 3 bits, each a length code (4 + 2 c mm, c in 0..7: 4 to 18 mm by 2 mm, the paper's
-// range) stored as a reflected Gray code, so that the commonest mutation, one bit flip, often
-// moves a length by a single 2 mm step. Gene 0 is the head's link, gene n_links - 1 the base's:
-// a change of the count adds or removes links at the base, which enters the duct last, so a
-// chain that grows keeps the tip that already follows the trajectory. Only the first n_links
-// genes are expressed; the others are kept, so a chain that regrows gets back lengths evolved
-// earlier.
-// A count gene rather than a 'used' bit per link: with per-link bits, the link count of random
-// and mutated genomes is binomial around max_links / 2, and used bits scattered along the genome
-// make a chain's links depend on which bits happen to be set rather than on their place.
-//
-// Constants, chosen on the aorta's two iliac branches and on 3D phantom curves (a helix and a
-// 3D S-curve, tests/stages/optimise), and why:
-//  - The gap is the largest distance of the chain to the trajectory at each placement and dist
-//    its sum over 10 progression steps to the target (trajectory_follower.hpp): a chain whose
-//    gap stays at g mm has dist = 10 g.
-//  - k = 0.01, one constant in both terms as in the paper's equations. With i growing linearly
-//    and exp(-k dist) shrinking as the chain advances, stopping short of the target pays as soon
-//    as the gap exceeds 1 / (10 k) = 10 mm: so any chain that follows within a few mm is pushed
-//    to the target (larger k, 0.02 and up, made the best designs stop short of the phantoms'
-//    targets). Past the target (i saturated), a 1 mm smaller gap all along is worth
-//    exp(0.1) = +10 %, which is what makes links shorten where the duct bends.
-//  - n_max = 30, the size of the paper's optimised design: good = 2 there. With k = 0.01 good is
-//    almost linear, about -0.3 % per link, so the count is set by the reach and the follow-up,
-//    and a link that never enters the duct is still not free.
-// The trivial design (all 4 mm, the closest follower) does not win: on the aorta the best designs
-// have 8 to 11 links of 4 to 18 mm, the long ones at the base (which enters last) and where the
-// duct is straight; see scripts/bench-optimise for 30-seed figures.
+// i the highest trajectory index the head reaches (saturated at the target's), dist the sum of
+// the chain's gaps (mm) over the progression.
+// Genome (genome.hpp): an integer gene n_links in [1, max_links], then max_links 3-bit Gray-coded
+// length codes (4 + 2 c mm: 4 to 18 mm by 2 mm), gene 0 the head's link. A count gene, not a
+// 'used' bit per link, so a chain grows or shrinks at its base (which enters last) and keeps the
+// tip that already follows; unexpressed genes are kept for a chain that regrows.
+// k = 0.01: stopping short pays only once the gap exceeds 1 / (10 k) = 10 mm, so a chain that
+// follows within a few mm is pushed to the target. n_max = 30, the size of the paper's design.
 #pragma once
 
 #include <span>

@@ -1,44 +1,17 @@
-// Levels 2 and 3 of the optimisation: the mechanical levels the paper planned (Dumont, Kuhl,
-// Bidaud, ISR 2002, section 2.3.4) and left unfinished. A genome (mechanical_genes.hpp) is a
-// ChainDesign: level 1's link lengths and tuned actuator and joint parameters; it is simulated
-// in-process with the simulate library and scored by a cost J >= 0, fitness f = 1 / (1 + J)
-// (in (0, 1], larger is better; a run the simulator finds diverging scores J = 1000).
-//
-// Level 2, degraded mechanical (no contact), two experiments per candidate:
-//   step    the paper's Figure 4 experiment on the candidate's own chain (run_step_order: base
-//           held, every joint ordered step_order_deg at t = 0, step_duration_s, semi-implicit at
-//           the model's stable step without contact): response time = the slowest joint's last entry into the
-//           +-5 % band (a joint out of the band at the end counts the whole duration), overshoot
-//           = the largest over the joints
-//   follow  the chain pushed along the trajectory with the follow controller and no contact
-//           (MechanicalTask::run without the grid): tracking = RMS distance of joints, link
-//           midpoints and tip to the trajectory
-//   J2 = 0.4 tracking / 1 mm + 0.2 response / 0.4 s + 0.2 overshoot / 1 deg + 0.2 energy / 20 J
-//   with energy the SMA heating energy of both experiments. Scales: 1 mm, a tenth of the
-//   clearance between a 3 mm chain and an iliac artery; 0.4 s, the paper's response time;
-//   1 degree, a tenth of the order; 20 J, the order of the reference design's on the aorta (level
-//   1's lengths with default actuators: 4.3 J step, 17 J follow). Tracking weighs most because
-//   following the trajectory is what the endoscope is for; the other three are qualities of the
-//   same motion.
-// Level 3, full mechanical: the chain pushed along the trajectory into the duct with contact
-// against the distance grid (MechanicalTask::run with the grid), the design's controller (follow
-// by default; agents when the base design says so):
+// Levels 2 and 3 of the optimisation, the mechanical levels the paper planned (ISR 2002, section
+// 2.3.4). A genome (mechanical_genes.hpp) is a ChainDesign, simulated in-process and scored by a
+// cost J >= 0; fitness f = 1 / (1 + J) in (0, 1]; a diverging run scores J = 1000.
+// Level 2, without contact: the Figure 4 step experiment on the candidate's chain (response =
+// the slowest joint's last entry into the +-5 % band, overshoot the largest) and a follow run
+// along the trajectory (tracking = RMS distance of joints, midpoints and tip):
+//   J2 = 0.4 tracking / 1 mm + 0.2 response / 0.4 s + 0.2 overshoot / 1 deg + 0.2 energy / 20 J.
+// Level 3, the chain pushed into the duct with contact against the distance grid, with the
+// design's controller (follow by default), at the simulator's implicit duct step:
 //   J3 = 20 (1 - reach_fraction) + 0.3 mean_force / 1 mN + 0.3 max_force / 50 mN
-//        + 0.4 energy / 20 J
-//   reach_fraction the head's progress along the trajectory over the target's (1 when reached);
-//   mean_force the time average of the total normal contact force (the patient's safety over
-//   the whole insertion), max_force its peak (the worst moment); energy the SMA heating energy
-//   (the surgeon's comfort: heat in the patient, battery, time). Scales: the reference design's
-//   orders on the aorta (0.3 mN mean, 41 mN peak, 16 J: the aorta is wide for a 3 mm chain, the
-//   links touch the wall lightly and briefly). Reaching weighs most: falling short by 5 % of the
-//   arc costs 1, more than the three other terms of the reference together, so a design that
-//   stops before the target never beats one that reaches it by saving force or energy.
-//   The contact run integrates with the simulator's implicit scheme at its step, 5e-4 s (the
-//   default of endoproto-simulate in a duct: depths and joint angles close to RK4 at its
-//   stable step of 2e-5 s, light contact forces damped by tens of percent; see
-//   stages/simulate/simulator.hpp and scripts/study-step). It used the
-//   semi-implicit scheme at 3e-5 s before, 17 times the steps.
-// Every term's weight and scale is a setting (MechanicalWeights) and is written in the report.
+//        + 0.4 energy / 20 J,
+// so that falling 5 % short of the target costs more than the other terms of a typical design:
+// reaching weighs most. Energy is the SMA heating energy (J). Weights and scales are settings
+// (MechanicalWeights), written in the report.
 #pragma once
 
 #include <cmath>

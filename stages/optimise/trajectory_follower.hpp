@@ -1,49 +1,19 @@
-// Kinematic progression of a pin-jointed chain along a trajectory: the level-1 evaluation of the
-// paper (section 2.3.4), where the endoscope is pushed in step by step and its joints take the
-// angles that keep its links closest to the trajectory, without dynamics or contact.
-//
-// The chain (formats/chain_design.hpp, MODELS.md): links 1..N from the base to the head; joint i
-// between link i-1 and link i turns about x of link i-1's frame for odd i and y for even i
-// (joint 1 about x of the base frame), within +-limit. Link frames have z along the link.
-//
-// The base: an insertion carriage fixed at the source, aligned with t0, the duct's axis there
-// (Trajectory::entry_axis, as the simulator's entry; the first segment for a bare polyline):
-// the chain slides through it, so at insertion depth d the proximal end of link 1 is
-// at source + (d - L) t0 (L the chain's length) and the links not yet through the source lie
-// straight on that entry line. The base frame's x is the LPS axis most orthogonal to t0, made
-// orthogonal to it (the chain's roll at insertion is fixed, not optimised).
-//
-// Placement at depth d, base to head (a follow-the-leader rule that respects the kinematics):
-// for each link whose distal end is past the source, the desired direction points from its
-// proximal joint p to q, the first point of the trajectory ahead (from the previous link's q)
-// at distance L_j from p; the joint angle is that direction's projection on the joint's plane of
-// motion, theta = atan2(w . (a x z), w . z) for axis a, clamped to the limit; the link is then
-// placed rigidly and the next joint sits at its distal end. When p is already farther than L_j
-// from the trajectory point it followed, it aims at the point L_j further along the arc. The
-// trajectory is extended beyond its end along its last segment, so a head passing the end still
-// has somewhere to aim.
-//
-// Progression: the chain is placed at depths d = h, 2 h, ... up to L (the chain fully inserted),
-// h = target arc / (progression_steps * samples_per_step), stopping as soon as the head has
-// reached the target. The head's progress is its projection on the trajectory near the
-// point it aimed at; the reached index is the highest trajectory point whose arc length does not
-// exceed the projection's, saturated at the target index.
-//
-// Gap measure: at each placement, the largest distance to the trajectory polyline over the
-// chain's points past the source, namely each link's distal joint and its midpoint (a link's
-// midpoint is where a straight link cuts a bend farthest from the curve: the sagitta). The max,
-// not the mean, because what the paper reports of its result is the maximum link-to-trajectory
-// distance (5 mm), and a mean lets a long link swing several mm off the curve while it passes a
-// bend as long as the others follow closely. The mean over every placement and point is
-// reported as mean_gap_mm, the max as max_gap_mm.
-//
-// dist, the paper's "sum of the gaps during progress": the sum over progression steps of the
-// step's gap, a progression step being 1/progression_steps of the target's arc length (default
-// 10 steps to the target), and a step's gap the mean of the gap over samples_per_step placements
-// equally spaced within the step (default 10: the chain is placed every 1/100 of the target's
-// arc, 0.78 mm on the aorta). Steps relative to the target make dist independent of the duct's
-// length (a chain whose gap is g all the way has dist = progression_steps * g), so one k suits a
-// short and a long duct; a final partial step counts in proportion.
+// Kinematic progression of a pin-jointed chain along a trajectory: the paper's level-1 evaluation
+// (section 2.3.4), without dynamics or contact. Frames: LPS, mm.
+// Chain: links 1..N from base to head, joint i turning about x (odd i) or y (even i) of link
+// i-1's frame within +-limit, z along each link. The base is an insertion carriage at the source
+// aligned with the duct's entry axis t0 (Trajectory::entry_axis): at depth d link 1's proximal end
+// is at source + (d - L) t0, and links not yet through the source lie on that line.
+// Placement at depth d, base to head (follow the leader): each link past the source aims from its
+// proximal joint at the first trajectory point ahead at distance L_j; the joint angle is that
+// direction's projection on the joint's plane, clamped; the trajectory is extended past its end.
+// Progression: depths h, 2h, ... up to L, h = target arc / (progression_steps * samples_per_step),
+// stopping once the head reaches the target; the reached index is the last point whose arc does
+// not exceed the head's projection.
+// Gap: at each placement, the largest distance to the trajectory of the joints and link
+// midpoints past the source (the max, as the paper reports a maximum distance). dist: the sum
+// over progression steps of each step's mean gap, so a constant gap g gives progression_steps * g
+// whatever the duct's length. mean_gap_mm and max_gap_mm are reported too.
 #pragma once
 
 #include <Eigen/Core>
