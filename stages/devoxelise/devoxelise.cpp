@@ -10,18 +10,14 @@
 
 #include "formats/error.hpp"
 #include "formats/limits.hpp"
+#include "stages/devoxelise/number_text.hpp"
 #include "stages/devoxelise/signed_distance.hpp"
 
 namespace endoproto {
 
 namespace {
 
-std::string number(double v) {
-  std::ostringstream s;
-  s.precision(7);
-  s << v;
-  return s.str();
-}
+std::string number(double v) { return number_text(v, 7); }
 
 struct FiniteRange {
   double min = std::numeric_limits<double>::infinity();

@@ -12,18 +12,15 @@
 #include "stages/devoxelise/segment.hpp"
 #include "stages/devoxelise/signed_distance.hpp"
 
+#include "stages/devoxelise/number_text.hpp"
+
 namespace endoproto {
 
 namespace {
 
 using Index = std::int64_t;
 
-std::string number(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string number(double v) { return number_text(v, 6); }
 
 std::string seed_field(size_t n) { return "seeds[" + std::to_string(n) + "]"; }
 
@@ -456,7 +453,6 @@ std::vector<std::int32_t> nearest_path_point(const Roi& r, const std::vector<Pat
   }
   std::vector<std::uint8_t> done(r.I.size(), 0);
   while (!heap.empty()) {
-    const float dv = heap.top().first;  // plain variables: the lambda below captures dv
     const Index v = heap.top().second;
     heap.pop();
     if (done[static_cast<size_t>(v)]) continue;

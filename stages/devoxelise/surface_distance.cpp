@@ -13,6 +13,7 @@
 
 #include "formats/error.hpp"
 #include "formats/limits.hpp"
+#include "stages/devoxelise/number_text.hpp"
 #include "stages/devoxelise/narrow_band.hpp"
 #include "stages/devoxelise/signed_distance.hpp"
 #include "stages/devoxelise/winding_number.hpp"
@@ -21,12 +22,7 @@ namespace endoproto {
 
 namespace {
 
-std::string number(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string number(double v) { return number_text(v, 6); }
 
 // Largest distance of `points` from their best-fit plane, over their mean distance from their
 // centroid: 0 for a flat loop or patch.
