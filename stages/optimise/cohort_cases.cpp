@@ -30,7 +30,7 @@ CohortCase parse_case(const std::filesystem::path& path, const json& c, std::siz
   const std::string at = "cases[" + std::to_string(i) + "]";
   if (!c.is_object()) fail(where, at, "expected an object");
   static const std::set<std::string> kKeys = {"name", "centreline", "frame", "grid", "target", "target_branch",
-                                              "target_tolerance_mm"};
+                                              "target_tolerance_mm", "duct_motion"};
   for (const auto& [key, value] : c.items())
     if (!kKeys.count(key)) fail(where, at + "." + key, "unknown key");
   CohortCase k;
@@ -42,6 +42,7 @@ CohortCase parse_case(const std::filesystem::path& path, const json& c, std::siz
   if (!c.contains("centreline")) fail(where, at + ".centreline", "missing");
   k.centreline = case_file(path, c["centreline"], at + ".centreline");
   if (c.contains("grid")) k.grid = case_file(path, c["grid"], at + ".grid");
+  if (c.contains("duct_motion")) k.duct_motion = case_file(path, c["duct_motion"], at + ".duct_motion");
   if (c.contains("frame")) {
     if (!c["frame"].is_string() || (c["frame"] != "lps" && c["frame"] != "ras"))
       fail(where, at + ".frame", "expected \"lps\" or \"ras\"");

@@ -19,9 +19,11 @@
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/chain_design.hpp"
 #include "formats/distance_grid_io.hpp"
+#include "formats/duct_motion.hpp"
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
+#include "stages/common/available_cpus.hpp"
 #include "stages/common/cli_main.hpp"
 #include "stages/common/memory_limit.hpp"
 #include "stages/common/points_arg.hpp"
@@ -147,6 +149,205 @@ int run_cohort_level1(const CohortRun& run, const endoproto::GaSettings& ga, end
   return 0;
 }
 
+
+// The mechanical levels' options beyond the search's.
+struct MechanicalOptions {
+  std::optional<double> insertion_speed, step_duration, settle, dt;
+  std::string duct_motion;  // --duct-motion, level 3; empty: a still duct
+};
+
+endoproto::MechanicalSettings mechanical_settings(int level, const MechanicalOptions& m) {
+  endoproto::MechanicalSettings ms = endoproto::default_mechanical_settings(level);
+  if (m.step_duration) ms.step_duration_s = *m.step_duration;
+  if (m.settle) ms.duct.settle_s = *m.settle;
+  if (m.dt) ms.duct.dt_s = *m.dt;
+  return ms;
+}
+
+// The run key's entries of the mechanical options (the motion by mechanical_motion_digest).
+std::vector<std::pair<std::string, std::string>> mechanical_key(const MechanicalOptions& m, const std::string& motion) {
+  const auto optional_text = [](const std::optional<double>& v) { return v ? std::to_string(*v) : "-"; };
+  return {{"insertion_speed", optional_text(m.insertion_speed)}, {"step_duration", optional_text(m.step_duration)},
+          {"settle", optional_text(m.settle)}, {"dt", optional_text(m.dt)}, {"duct_motion", motion}};
+}
+
+// A motion's identity in the run key (a checkpoint and the ranks' handshake): the digests of its
+// file and of its grids, whatever their paths.
+std::string motion_digest(const std::filesystem::path& path, const endoproto::DuctMotion* motion) {
+  if (path.empty()) return "-";
+  std::string d = endoproto::file_digest(path);
+  if (motion && motion->grid_sequence)
+    for (const auto& p : motion->grid_sequence->paths) d += "," + endoproto::file_digest(p);
+  return d;
+}
+
+constexpr double kMiB = 1024.0 * 1024.0;
+
+// What a grid holds in memory, MiB (float32 voxels); a pulsation adds its local-radius grid.
+double grid_mb(const endoproto::DistanceGrid& g, const endoproto::DuctMotion* motion) {
+  const double voxels = double(g.distance_mm.size()) * (motion && motion->pulsation ? 2.0 : 1.0);
+  return 4.0 * voxels / kMiB;
+}
+
+// What a motion holds, MiB: a grid sequence's frames and their envelope.
+double motion_mb(const endoproto::DuctMotion& motion) {
+  if (!motion.grid_sequence) return 0.0;
+  double voxels = 0.0;
+  for (const auto& f : motion.grid_sequence->grids) voxels += double(f.distance_mm.size());
+  voxels += double(motion.grid_sequence->grids.front().distance_mm.size());
+  return 4.0 * voxels / kMiB;
+}
+
+// Read limits for the next grid of a run that already holds held_mb beyond the program's base:
+// what is left of the memory budget, at the program's bytes per grid voxel.
+endoproto::ReadLimits grid_limits(double base_mb, double held_mb) {
+  endoproto::ReadLimits limits = endoproto::default_limits();
+  const double budget = double(endoproto::cli::memory_budget_mb());
+  const double room = std::max(0.0, budget - base_mb - held_mb) * kMiB;
+  const auto voxels = static_cast<std::int64_t>(room / endoproto::cli::memory_model("endoproto-optimise").bytes_per_voxel);
+  if (voxels < limits.max_voxels) {
+    limits.max_voxels = std::max<std::int64_t>(1, voxels);
+    char origin[200];
+    std::snprintf(origin, sizeof origin,
+                  "the grids read so far hold %.0f MiB of the memory budget of %.0f MiB (--max-memory-mb or "
+                  "ENDOPROTO_MAX_MEMORY_MB)", held_mb, budget);
+    limits.max_voxels_origin = origin;
+  }
+  return limits;
+}
+
+// What the runs of a mechanical level hold while they are under way, MiB: per evaluating
+// thread a simulation (about 1 MiB: the model, its contact caches and solver) and the sampled
+// trajectory of the longest run with the tracking's joint points (about 16 doubles a link and
+// sample).
+double mechanical_runs_mb(const endoproto::ChainDesign& base, double duration_s, double sample_period_s, int threads) {
+  const double samples = duration_s / sample_period_s + 2.0;
+  const double per_thread = 1.0 * kMiB + 128.0 * double(base.link_count() + 1) * samples;
+  return double(threads > 0 ? threads : endoproto::available_cpus()) * per_thread / kMiB;
+}
+
+// --cases at levels 2 and 3: every case's task (its trajectory, at level 3 its grid and motion),
+// the objective over them, the search, the outputs.
+int run_cohort_mechanical(int level, const CohortRun& run, const endoproto::GaSettings& ga, const MechanicalOptions& mo,
+                          endoproto::RunControl& control, endoproto::MpiRun* mpi,
+                          const endoproto::cli::CommonFlags& common) {
+  const std::vector<endoproto::CohortCase> cases = endoproto::read_cohort_cases(run.cases_path);
+  endoproto::OptimiseInit init = endoproto::read_optimise_init(run.init_path);
+  if (mo.insertion_speed) init.base_design.base.insertion_speed_mm_per_s = *mo.insertion_speed;
+  std::vector<std::pair<std::string, std::string>> key = {{"cases", endoproto::file_digest(run.cases_path)},
+                                                          {"init", endoproto::file_digest(run.init_path)}};
+  std::vector<endoproto::Centreline> centrelines;
+  std::vector<endoproto::Trajectory> trajectories;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const endoproto::CohortCase& c = cases[i];
+    const std::string at = "cases[" + std::to_string(i) + "]";
+    // Level 2 simulates without contact: the cases' grids and motions wait for level 3.
+    if (level == 3 && c.grid.empty())
+      endoproto::fail(run.cases_path, at + ".grid", "missing: level 3 simulates contact against the case's duct");
+    endoproto::CentrelineReadOptions ro;
+    ro.file_frame = *endoproto::parse_frame(c.frame);
+    centrelines.push_back(endoproto::read_centreline(c.centreline, ro));
+    trajectories.push_back(endoproto::make_trajectory(centrelines.back(), c.target, c.centreline.string()));
+  }
+  const int figures = static_cast<int>(cases.size() * (1 + endoproto::MechanicalFigures::names().size()));
+  endoproto::check_memory(endoproto::mechanical_layout(1), figures, ga, control, static_cast<int>(cases.size()));
+  const endoproto::MechanicalStart start =
+      endoproto::mechanical_start(init, level, trajectories.front(), ga.population, ga.seed);
+  const endoproto::MechanicalSettings ms = mechanical_settings(level, mo);
+  const double speed = start.base.base.insertion_speed_mm_per_s;
+
+  // Each case's grid and motion, counted against the budget as they are read; then its task.
+  std::optional<endoproto::DuctMotion> shared_motion;
+  if (!mo.duct_motion.empty()) shared_motion = endoproto::read_duct_motion(mo.duct_motion);
+  double held_mb = shared_motion ? motion_mb(*shared_motion) : 0.0;
+  std::vector<std::unique_ptr<endoproto::DistanceGrid>> grids;
+  std::vector<std::unique_ptr<endoproto::MechanicalTask>> tasks;
+  std::vector<std::unique_ptr<endoproto::MechanicalObjective>> objectives;
+  std::vector<std::string> names, grid_paths, motion_paths;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const endoproto::CohortCase& c = cases[i];
+    const std::string at = "cases[" + std::to_string(i) + "]";
+    const std::string motion_path = !c.duct_motion.empty() ? c.duct_motion.string() : mo.duct_motion;
+    std::optional<endoproto::DuctMotion> motion;
+    if (level == 3 && !c.duct_motion.empty()) motion = endoproto::read_duct_motion(c.duct_motion);
+    else if (level == 3 && shared_motion) motion = *shared_motion;
+    std::unique_ptr<endoproto::DistanceGrid> grid;
+    if (level == 3) {
+      grid = std::make_unique<endoproto::DistanceGrid>(
+          endoproto::read_distance_grid(c.grid, grid_limits(control.base_mb, held_mb)));
+      held_mb += grid_mb(*grid, motion ? &*motion : nullptr) + (motion ? motion_mb(*motion) : 0.0);
+    }
+    key.push_back({"case " + c.name, endoproto::file_digest(c.centreline) + " grid " + endoproto::file_digest(c.grid) +
+                                         " motion " + motion_digest(motion_path, motion ? &*motion : nullptr)});
+    // A case whose duct the inputs do not describe: one line naming the case.
+    try {
+      auto task = std::make_unique<endoproto::MechanicalTask>(std::move(trajectories[i]), grid.get(), c.grid.string());
+      if (motion)
+        task->set_motion(std::move(*motion), centrelines[i], 0.5 * start.base.links.diameter_mm,
+                         task->target_arc_mm() / speed + ms.duct.settle_s);
+      tasks.push_back(std::move(task));
+    } catch (const endoproto::FormatError& e) {
+      endoproto::fail(run.cases_path, at, "case '" + c.name + "': " + e.what());
+    }
+    try {
+      objectives.push_back(std::make_unique<endoproto::MechanicalObjective>(start.base, start.table, *tasks.back(), ms));
+    } catch (const std::invalid_argument& e) {
+      throw_as_option_error(e);
+    }
+    grids.push_back(std::move(grid));
+    names.push_back(c.name);
+    grid_paths.push_back(c.grid.string());
+    motion_paths.push_back(level == 3 ? motion_path : "");
+  }
+  control.base_mb += held_mb + mechanical_runs_mb(start.base, tasks.front()->target_arc_mm() / speed + ms.duct.settle_s,
+                                                  ms.duct.sample_period_s, ga.threads);
+  endoproto::CohortMechanicalObjective objective(std::move(objectives), names, run.aggregate);
+  for (const auto& [name, value] : mechanical_key(mo, motion_digest(mo.duct_motion, shared_motion ? &*shared_motion : nullptr)))
+    key.push_back({name, value});
+  key.push_back({"aggregate", run.aggregate == endoproto::CohortAggregate::Worst ? "worst" : "mean"});
+  control.key = endoproto::run_key(level, ga, key);
+  endoproto::cli::StepProgress bar("optimise", common);
+  bar("generation", 0.0);
+  int worker_exit = 0;
+  const std::optional<endoproto::GaResult> result = endoproto::run_controlled(
+      objective, ga, start.initial,
+      [&](const endoproto::GenerationRecord& r) { bar("generation", double(r.generation) / double(ga.generations)); },
+      control, &worker_exit);
+  if (!result) return worker_exit;
+
+  // The reference (level 1's lengths, the base design's parameters) on every case, for the report.
+  std::vector<endoproto::MechanicalFigures> reference;
+  for (int c = 0; c < objective.case_count(); ++c)
+    reference.push_back(objective.case_objective(c).evaluate_design(objective.case_objective(c).decode(start.reference)));
+  const endoproto::MechanicalObjective& first = objective.case_objective(0);
+  const endoproto::MechanicalFigures first_best =
+      endoproto::MechanicalFigures::unpack(objective.case_evaluation(result->best.evaluation, 0).figures);
+  endoproto::write_chain_design(run.out_path, endoproto::mechanical_best_design(first, result->best.genome, first_best, ga.seed));
+  if (!run.history_path.empty())
+    endoproto::write_file_atomic(run.history_path, endoproto::history_csv_text(result->history));
+  if (!run.report_path.empty()) {
+    endoproto::CohortMechanicalRunInfo info;
+    info.objective = &objective;
+    info.settings = &ga;
+    info.result = &*result;
+    info.threads = result->threads;
+    info.ranks = endoproto::run_ranks(control);
+    info.cases_file = run.cases_path;
+    for (const auto& c : cases) info.centrelines.push_back(c.centreline.string());
+    info.grids = grid_paths;
+    info.duct_motions = motion_paths;
+    info.init = run.init_path;
+    info.reference = reference;
+    endoproto::write_file_atomic(run.report_path, endoproto::cohort_mechanical_report_json_text(info));
+  }
+  if (mpi) mpi->finish(0);
+  std::printf("best over %d cases (%s): %d links, score = %.6g; %ld evaluations in %.1f s (CPU %.1f s)\n",
+              objective.case_count(), run.aggregate == endoproto::CohortAggregate::Worst ? "worst" : "mean",
+              static_cast<int>(first_best.n_links), result->best.evaluation.fitness, result->evaluations,
+              result->wall_time_s, result->cpu_time_s);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -163,7 +364,11 @@ int main(int argc, char** argv) {
   std::string centreline_path, frame = "lps", target_text, init_path, grid_path;
   std::string out_path, history_path, population_path, report_path, cases_path, aggregate = "mean";
   std::optional<int> target_branch;
-  std::optional<double> insertion_speed, step_duration, settle, dt;
+  MechanicalOptions mo;
+  std::optional<double>& insertion_speed = mo.insertion_speed;
+  std::optional<double>& step_duration = mo.step_duration;
+  std::optional<double>& settle = mo.settle;
+  std::optional<double>& dt = mo.dt;
   endoproto::TrajectoryTarget target;
   endoproto::GaSettings ga;
   endoproto::Level1Settings l1;
@@ -181,18 +386,22 @@ int main(int argc, char** argv) {
   tb->excludes(tp);
   auto* cases_opt = app.add_option(
       "--cases", cases_path,
-      "Level 1: score each design over several ducts (JSON {\"cases\": [{name, centreline, frame, target [x, y, z] LPS "
-      "mm | target_branch, target_tolerance_mm}]}, paths relative to the file), instead of --centreline and its "
-      "target");
+      "Score each design over several ducts (JSON {\"cases\": [{name, centreline, frame, target [x, y, z] LPS "
+      "mm | target_branch, target_tolerance_mm, grid (level 3), duct_motion (level 3)}]}, paths relative to the file), "
+      "instead of --centreline, its target and --grid; each (design, case) pair is a unit of work");
   app.add_option("--aggregate", aggregate,
-                 "With --cases: a design's fitness is the mean or the worst (it must serve every case) of the cases' scores, f / "
-                 "the target's trajectory index")
+                 "With --cases: a design's fitness is the mean or the worst (it must serve every case) of the cases' scores "
+                 "(level 1: f / the target's trajectory index; levels 2, 3: f = 1 / (1 + cost))")
       ->check(CLI::IsMember({"mean", "worst"}))
       ->capture_default_str();
   app.add_option("--target-tolerance", target.max_point_offset_mm,
                  "A --target farther than this from the centreline is refused (mm)")
       ->capture_default_str();
   auto* grid_opt = app.add_option("--grid", grid_path, "Signed distance grid of the duct (.nrrd .mha, LPS mm): level 3");
+  app.add_option("--duct-motion", mo.duct_motion,
+                 "Level 3: every run in a moving duct (endoproto-duct-motion JSON, as endoproto-simulate --duct-motion: "
+                 "breathing mm and s, pulsation fraction and s, grid sequence s); with --cases, the motion of the cases "
+                 "without their own duct_motion");
   app.add_option("--init", init_path,
                  "Level 1: a base design (ChainDesign JSON: its lengths seed the population, its other fields are "
                  "kept) or a level-1 population. Level 2 (required): level 1's --population-out, or a design. Level 3 "
@@ -260,7 +469,8 @@ int main(int argc, char** argv) {
       throw endoproto::cli::UsageError("--level: expected 1, 2 or 3 (got " + std::to_string(level) + ")");
     if (cases_path.empty() && centreline_path.empty())
       throw endoproto::cli::UsageError("--centreline: required (or --cases)");
-    if (!cases_path.empty() && level != 1) throw endoproto::cli::UsageError("--cases: level 1 only");
+    if (!mo.duct_motion.empty() && level != 3)
+      throw endoproto::cli::UsageError("--duct-motion: level 3 only (the levels below simulate no contact)");
     if (!cases_path.empty() && !population_path.empty())
       throw endoproto::cli::UsageError("--population-out: not with --cases");
     if (level > 1 && pop_opt->count() == 0) ga.population = level == 2 ? 16 : 12;
@@ -268,7 +478,7 @@ int main(int argc, char** argv) {
     if (level == 1 && !grid_path.empty()) throw endoproto::cli::UsageError("--grid: level 1 is geometric and takes no grid");
     if (level == 2 && !grid_path.empty())
       throw endoproto::cli::UsageError("--grid: level 2 simulates without contact and takes no grid");
-    if (level == 3 && grid_path.empty())
+    if (level == 3 && grid_path.empty() && cases_path.empty())
       throw endoproto::cli::UsageError("--grid: level 3 simulates contact: give the duct's distance grid");
     if (level == 1 && (insertion_speed || step_duration || settle || dt))
       throw endoproto::cli::UsageError("--insertion-speed, --step-duration, --settle, --dt: level 1 is kinematic");
@@ -304,6 +514,7 @@ int main(int argc, char** argv) {
     if (!cases_path.empty()) {
       CohortRun cohort{cases_path, aggregate == "worst" ? endoproto::CohortAggregate::Worst : endoproto::CohortAggregate::Mean,
                        init_path, out_path, history_path, report_path};
+      if (level > 1) return run_cohort_mechanical(level, cohort, ga, mo, control, mpi ? &*mpi : nullptr, common);
       return run_cohort_level1(cohort, ga, l1, control, mpi ? &*mpi : nullptr, common);
     }
     if (target_branch) target.branch = *target_branch;
@@ -383,13 +594,20 @@ int main(int argc, char** argv) {
                             static_cast<int>(endoproto::MechanicalFigures::names().size()), ga, control);
     const endoproto::MechanicalStart start =
         endoproto::mechanical_start(init, level, trajectory, ga.population, ga.seed);
-    endoproto::MechanicalSettings ms = endoproto::default_mechanical_settings(level);
-    if (step_duration) ms.step_duration_s = *step_duration;
-    if (settle) ms.duct.settle_s = *settle;
-    if (dt) ms.duct.dt_s = *dt;
+    const endoproto::MechanicalSettings ms = mechanical_settings(level, mo);
     std::optional<endoproto::DistanceGrid> grid;
     if (level == 3) grid = endoproto::read_distance_grid(grid_path);
-    const endoproto::MechanicalTask task(std::move(trajectory), grid ? &*grid : nullptr, grid_path);
+    endoproto::MechanicalTask task(std::move(trajectory), grid ? &*grid : nullptr, grid_path);
+    const double duration_s = task.target_arc_mm() / start.base.base.insertion_speed_mm_per_s + ms.duct.settle_s;
+    std::string motion_key = "-";
+    if (!mo.duct_motion.empty()) {
+      endoproto::DuctMotion motion = endoproto::read_duct_motion(mo.duct_motion);
+      motion_key = motion_digest(mo.duct_motion, &motion);
+      task.set_motion(std::move(motion), centreline, 0.5 * start.base.links.diameter_mm, duration_s);
+    }
+    // The estimate counts what the run holds: the grid, the motion's, and the runs under way.
+    if (grid) control.base_mb += grid_mb(*grid, task.motion()) + (task.motion() ? motion_mb(*task.motion()) : 0.0);
+    control.base_mb += mechanical_runs_mb(start.base, duration_s, ms.duct.sample_period_s, ga.threads);
     std::optional<endoproto::MechanicalObjective> built;
     try {
       built.emplace(start.base, start.table, task, ms);
@@ -398,10 +616,8 @@ int main(int argc, char** argv) {
     }
     endoproto::MechanicalObjective& objective = *built;
 
-    const auto optional_text = [](const std::optional<double>& v) { return v ? std::to_string(*v) : "-"; };
-    key.insert(key.end(), {{"grid", endoproto::file_digest(grid_path)}, {"insertion_speed", optional_text(insertion_speed)},
-                           {"step_duration", optional_text(step_duration)}, {"settle", optional_text(settle)},
-                           {"dt", optional_text(dt)}});
+    key.push_back({"grid", endoproto::file_digest(grid_path)});
+    for (const auto& entry : mechanical_key(mo, motion_key)) key.push_back(entry);
     control.key = endoproto::run_key(level, ga, key);
     bar("generation", 0.0);  // elapsed_s then counts from the run's start, as wall_time_s does
     int worker_exit = 0;
@@ -428,6 +644,7 @@ int main(int argc, char** argv) {
       info.ranks = endoproto::run_ranks(control);
       info.centreline = centreline_path;
       info.grid = grid_path;
+      info.duct_motion = mo.duct_motion;
       info.init = init_path;
       info.reference = reference;
       info.reference_genome = start.reference;

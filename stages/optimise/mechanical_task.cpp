@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 #include "formats/error.hpp"
 #include "stages/simulate/model_from_design.hpp"
@@ -72,6 +73,21 @@ MechanicalTask::MechanicalTask(Trajectory trajectory, const DistanceGrid* grid, 
   distance_ = std::make_shared<const PolylineDistance>(trajectory_.points_mm);
 }
 
+void MechanicalTask::set_motion(DuctMotion motion, const Centreline& duct, double link_radius_mm, double duration_s) {
+  if (!grid_) throw std::invalid_argument("duct_motion: a moving duct needs the duct's grid (level 3)");
+  motion_ = std::make_shared<const DuctMotion>(std::move(motion));
+  auto wall = std::make_shared<sim::MovingWall>(*motion_, *grid_, duct);
+  sim::DuctEntry entry = entry_;
+  entry.introducer_depth_mm =
+      std::max(0.0, sim::introducer_depth_mm(path_.branches.front(), *grid_, entry_, link_radius_mm));
+  // The contact's entry point, as place_at_entry sets it and endoproto-simulate checks it.
+  const Eigen::Vector3d entry_mm = entry.source_mm + entry.introducer_depth_mm * entry.tangent;
+  wall->set_entry(entry_mm, entry.tangent);
+  sim::check_entry_stays_in_lumen(*wall, entry_mm, duration_s);
+  wall_ = std::move(wall);
+  wall_link_radius_mm_ = link_radius_mm;
+}
+
 DuctRunMeasures MechanicalTask::run(const ChainDesign& design, bool contact, const DuctRunSettings& s) const {
   sim::SimulationModel model = sim::model_from_design(design, "design");
   const bool with_grid = contact && grid_ != nullptr;
@@ -82,6 +98,9 @@ DuctRunMeasures MechanicalTask::run(const ChainDesign& design, bool contact, con
     entry.introducer_depth_mm =
         std::max(0.0, sim::introducer_depth_mm(path_.branches.front(), *grid_, entry_, 0.5 * design.links.diameter_mm));
   sim::place_at_entry(model, entry);
+  const bool moving = with_grid && wall_ != nullptr;
+  if (moving && 0.5 * design.links.diameter_mm != wall_link_radius_mm_)
+    throw std::logic_error("duct_motion: the wall's entry was set for another link diameter");
   DuctRunMeasures m;
   m.dt_s = s.dt_s > 0.0 ? std::min(s.dt_s, sim::stable_time_step(model, false, s.integrator))
                         : sim::stable_time_step(model, with_grid, s.integrator);
@@ -91,6 +110,7 @@ DuctRunMeasures MechanicalTask::run(const ChainDesign& design, bool contact, con
 
   sim::DuctRunOptions o;
   o.sim.grid = with_grid ? grid_ : nullptr;
+  o.sim.wall = moving ? wall_.get() : nullptr;
   o.sim.integrator = s.integrator;
   o.sim.dt_s = m.dt_s;
   // As endoproto-simulate's duct runs, so that a design replays there with the same figures.

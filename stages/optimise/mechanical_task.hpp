@@ -29,9 +29,11 @@
 #include "formats/centreline.hpp"
 #include "formats/chain_design.hpp"
 #include "formats/distance_grid.hpp"
+#include "formats/duct_motion.hpp"
 #include "stages/optimise/polyline_distance.hpp"
 #include "stages/optimise/trajectory.hpp"
 #include "stages/simulate/duct_run.hpp"
+#include "stages/simulate/moving_wall.hpp"
 
 namespace endoproto {
 
@@ -68,6 +70,16 @@ class MechanicalTask {
   const DistanceGrid* grid() const { return grid_; }
   double target_arc_mm() const { return trajectory_.target_arc_mm(); }
 
+  // Level 3 in a moving duct: every run with contact takes the wall of `motion` at its step's
+  // time (stages/simulate/moving_wall.hpp), as endoproto-simulate --duct-motion does. `duct` is
+  // the centreline whose radii a pulsation scales; the wall's entry is the introducer's end for
+  // chains of radius link_radius_mm (the base design's: every candidate shares its diameter).
+  // Throws FormatError(motion.where, <the motion's fields>, ...) as endoproto-simulate does when
+  // the motion moves that entry out of the lumen within duration_s (the longest run), and
+  // std::invalid_argument without a grid.
+  void set_motion(DuctMotion motion, const Centreline& duct, double link_radius_mm, double duration_s);
+  const DuctMotion* motion() const { return motion_.get(); }
+
   // Pushes the design in (contact when the task has a grid and `contact` is set), with the
   // design's controller (follow or agents; passive refused by the caller). Throws
   // sim::SimulationError on divergence.
@@ -79,6 +91,9 @@ class MechanicalTask {
   sim::DuctEntry entry_;
   const DistanceGrid* grid_ = nullptr;
   std::shared_ptr<const PolylineDistance> distance_;
+  std::shared_ptr<const DuctMotion> motion_;     // null: the duct stands still
+  std::shared_ptr<const sim::MovingWall> wall_;  // over motion_ and grid_
+  double wall_link_radius_mm_ = 0.0;
 };
 
 }  // namespace endoproto

@@ -8,6 +8,8 @@
 #include <optional>
 #include <sstream>
 
+#include "formats/duct_motion.hpp"
+
 namespace endoproto {
 
 namespace {
@@ -22,6 +24,23 @@ std::string num(double x) {
 using ordered_json = nlohmann::ordered_json;
 
 ordered_json number_or_null(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
+
+// {min, mean, max} of one number of every case (in case order).
+nlohmann::ordered_json spread_json(const nlohmann::ordered_json& cases, const char* name) {
+  double lo = 0.0, hi = 0.0, sum = 0.0;
+  std::size_t n = 0;
+  for (const auto& k : cases) {
+    if (!k[name].is_number()) continue;  // a figure a case lacks (NaN: null)
+    const double v = k[name].get<double>();
+    lo = n == 0 ? v : std::min(lo, v);
+    hi = n == 0 ? v : std::max(hi, v);
+    sum += v;
+    ++n;
+  }
+  if (n == 0) return nullptr;
+  return {{"min", lo}, {"mean", sum / double(n)}, {"max", hi}};
+}
+
 
 const char* controller_name(ControllerType t) {
   switch (t) {
@@ -148,44 +167,9 @@ ordered_json trajectory_json(const Trajectory& t, const std::string& centreline,
   return j;
 }
 
-}  // namespace
-
-ChainDesign mechanical_best_design(const MechanicalObjective& objective, const Genome& best,
-                                   const MechanicalFigures& f, std::uint64_t seed) {
-  ChainDesign d = objective.decode(best);
-  const int level = objective.settings().level;
-  d.name = "optimised-level" + std::to_string(level);
-  std::ostringstream s;
-  s.precision(6);
-  s << "Level-" << level << " (" << (level == 2 ? "degraded mechanical, no contact" : "full mechanical, with contact")
-    << ") genetic optimisation, seed " << seed << ": " << d.link_count() << " links (level 1's lengths), cost "
-    << f.cost << ", f = " << MechanicalObjective::fitness_from_cost(f.cost)
-    << "; SMA springs, lever arm, sheath and servo gains optimised, every other field from the base design"
-    << (objective.base_design().name.empty() ? "" : " '" + objective.base_design().name + "'") << ".";
-  d.description = s.str();
-  return d;
-}
-
-std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
-  const MechanicalObjective& o = *info.objective;
-  const GaSettings& s = *info.settings;
-  const GaResult& r = *info.result;
+// The mechanical objective's settings, and the search's, as the reports write them.
+ordered_json mechanical_objective_json(const MechanicalObjective& o) {
   const MechanicalSettings& ms = o.settings();
-  const MechanicalFigures best = MechanicalFigures::unpack(r.best.evaluation.figures);
-  const ChainDesign best_design = o.decode(r.best.genome);
-  const ChainDesign ref_design = o.decode(info.reference_genome);
-  ordered_json j = report_header(ms.level, s, r, info.threads, info.ranks);
-  j["best"] = mechanical_candidate_json(o, best_design, best);
-  j["reference"] = mechanical_candidate_json(o, ref_design, info.reference);
-  j["reference"]["what"] = "level 1's best link lengths with the base design's actuator and joint parameters";
-  const double cb = best.cost, cr = info.reference.cost;
-  const double fb = MechanicalObjective::fitness_from_cost(cb), fr = MechanicalObjective::fitness_from_cost(cr);
-  j["improvement"] = {{"cost_reference", cr},
-                      {"cost_best", cb},
-                      {"cost_reduction", cr > 0.0 ? 1.0 - cb / cr : 0.0},
-                      {"f_reference", fr},
-                      {"f_best", fb},
-                      {"f_ratio", fb / fr}};
   const MechanicalWeights& w = ms.weights;
   ordered_json obj;
   obj["f"] = "1 / (1 + cost)";
@@ -220,8 +204,11 @@ std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
     genes.push_back({{"name", g.name}, {"unit", g.unit}, {"min", g.min}, {"max", g.max}});
   obj["genes"] = genes;
   obj["lengths_table_size"] = o.table().size();
-  j["objective"] = obj;
-  j["ga"] = {{"tournament_size", s.tournament_size},
+  return obj;
+}
+
+ordered_json mechanical_ga_json(const GaSettings& s) {
+  return {{"tournament_size", s.tournament_size},
              {"crossover_rate", s.crossover_rate},
              {"real_mutation_rate", s.mutation.real_change},
              {"real_mutation_sigma_fraction", s.mutation.real_sigma_fraction},
@@ -230,8 +217,57 @@ std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
              {"elite_count", s.elite_count},
              {"stagnation_generations", s.stagnation_generations},
              {"stagnation_epsilon", s.stagnation_epsilon}};
-  j["trajectory"] = trajectory_json(o.task().trajectory(), info.centreline,
-                                    info.grid.empty() ? ordered_json(nullptr) : ordered_json(info.grid));
+}
+
+// A task's trajectory with its grid and, in a moving duct, its motion.
+ordered_json mechanical_trajectory_json(const MechanicalTask& task, const std::string& centreline,
+                                        const std::string& grid, const std::string& motion_file) {
+  ordered_json j = trajectory_json(task.trajectory(), centreline, grid.empty() ? ordered_json(nullptr) : ordered_json(grid));
+  j["duct_motion"] = task.motion() ? ordered_json::parse(duct_motion_json_text(*task.motion())) : ordered_json(nullptr);
+  j["duct_motion_file"] = motion_file.empty() ? ordered_json(nullptr) : ordered_json(motion_file);
+  return j;
+}
+
+}  // namespace
+
+ChainDesign mechanical_best_design(const MechanicalObjective& objective, const Genome& best,
+                                   const MechanicalFigures& f, std::uint64_t seed) {
+  ChainDesign d = objective.decode(best);
+  const int level = objective.settings().level;
+  d.name = "optimised-level" + std::to_string(level);
+  std::ostringstream s;
+  s.precision(6);
+  s << "Level-" << level << " (" << (level == 2 ? "degraded mechanical, no contact" : "full mechanical, with contact")
+    << ") genetic optimisation, seed " << seed << ": " << d.link_count() << " links (level 1's lengths), cost "
+    << f.cost << ", f = " << MechanicalObjective::fitness_from_cost(f.cost)
+    << "; SMA springs, lever arm, sheath and servo gains optimised, every other field from the base design"
+    << (objective.base_design().name.empty() ? "" : " '" + objective.base_design().name + "'") << ".";
+  d.description = s.str();
+  return d;
+}
+
+std::string mechanical_report_json_text(const MechanicalRunInfo& info) {
+  const MechanicalObjective& o = *info.objective;
+  const GaSettings& s = *info.settings;
+  const GaResult& r = *info.result;
+  const MechanicalFigures best = MechanicalFigures::unpack(r.best.evaluation.figures);
+  const ChainDesign best_design = o.decode(r.best.genome);
+  const ChainDesign ref_design = o.decode(info.reference_genome);
+  ordered_json j = report_header(o.settings().level, s, r, info.threads, info.ranks);
+  j["best"] = mechanical_candidate_json(o, best_design, best);
+  j["reference"] = mechanical_candidate_json(o, ref_design, info.reference);
+  j["reference"]["what"] = "level 1's best link lengths with the base design's actuator and joint parameters";
+  const double cb = best.cost, cr = info.reference.cost;
+  const double fb = MechanicalObjective::fitness_from_cost(cb), fr = MechanicalObjective::fitness_from_cost(cr);
+  j["improvement"] = {{"cost_reference", cr},
+                      {"cost_best", cb},
+                      {"cost_reduction", cr > 0.0 ? 1.0 - cb / cr : 0.0},
+                      {"f_reference", fr},
+                      {"f_best", fb},
+                      {"f_ratio", fb / fr}};
+  j["objective"] = mechanical_objective_json(o);
+  j["ga"] = mechanical_ga_json(s);
+  j["trajectory"] = mechanical_trajectory_json(o.task(), info.centreline, info.grid, info.duct_motion);
   j["init"] = info.init.empty() ? ordered_json(nullptr) : ordered_json(info.init);
   return j.dump(2) + "\n";
 }
@@ -352,19 +388,59 @@ std::string cohort_level1_report_json_text(const CohortRunInfo& info) {
   }
   j["cases"] = cases;
   json spread;
-  for (const char* name : {"score", "f", "reached_index", "max_distance_mm", "mean_distance_mm", "dist"}) {
-    double lo = 0.0, hi = 0.0, sum = 0.0;
-    for (std::size_t c = 0; c < cases.size(); ++c) {
-      const double v = cases[c][name].get<double>();
-      lo = c == 0 ? v : std::min(lo, v);
-      hi = c == 0 ? v : std::max(hi, v);
-      sum += v;
-    }
-    spread[name] = {{"min", lo}, {"mean", sum / double(cases.size())}, {"max", hi}};
-  }
+  for (const char* name : {"score", "f", "reached_index", "max_distance_mm", "mean_distance_mm", "dist"})
+    spread[name] = spread_json(cases, name);
   j["spread"] = spread;
   level1_settings_json(j, o.case_objective(0).settings(), s);
   j["init"] = info.init.empty() ? json(nullptr) : json(info.init);
+  return j.dump(2) + "\n";
+}
+
+}  // namespace endoproto
+
+namespace endoproto {
+
+std::string cohort_mechanical_report_json_text(const CohortMechanicalRunInfo& info) {
+  const CohortMechanicalObjective& o = *info.objective;
+  const GaSettings& s = *info.settings;
+  const GaResult& r = *info.result;
+  const MechanicalObjective& first = o.case_objective(0);
+  const ChainDesign design = first.decode(r.best.genome);
+  ordered_json j = report_header(first.settings().level, s, r, info.threads, info.ranks);
+  j["aggregate"] = o.aggregate() == CohortAggregate::Worst ? "worst" : "mean";
+  j["cases_file"] = info.cases_file;
+  ordered_json cases = ordered_json::array();
+  bool every = true;
+  for (int c = 0; c < o.case_count(); ++c) {
+    const MechanicalObjective& co = o.case_objective(c);
+    const MechanicalFigures f = MechanicalFigures::unpack(o.case_evaluation(r.best.evaluation, c).figures);
+    every = every && f.reached_target == 1.0;
+    ordered_json k = {{"name", o.case_name(c)}, {"score", MechanicalObjective::fitness_from_cost(f.cost)}};
+    k.update(mechanical_candidate_json(co, design, f));
+    for (const char* shared : {"n_links", "link_lengths_mm", "total_length_mm", "parameters", "links"}) k.erase(shared);
+    k["reference_cost"] = info.reference[static_cast<std::size_t>(c)].cost;
+    k["trajectory"] = mechanical_trajectory_json(co.task(), info.centrelines[static_cast<std::size_t>(c)],
+                                                 info.grids[static_cast<std::size_t>(c)],
+                                                 info.duct_motions[static_cast<std::size_t>(c)]);
+    cases.push_back(k);
+  }
+  const ordered_json candidate = mechanical_candidate_json(first, design, MechanicalFigures::unpack(
+                                                                              o.case_evaluation(r.best.evaluation, 0).figures));
+  j["best"] = {{"score", r.best.evaluation.fitness},
+               {"n_links", design.link_count()},
+               {"link_lengths_mm", design.links.lengths_mm},
+               {"total_length_mm", chain_length_mm(design)},
+               {"parameters", candidate["parameters"]},
+               {"reached_every_target", every}};
+  j["cases"] = cases;
+  ordered_json spread;
+  for (const char* name : {"score", "cost", "reach_fraction", "max_distance_mm", "max_contact_force_N",
+                           "mean_contact_force_N", "sma_energy_J"})
+    spread[name] = spread_json(cases, name);
+  j["spread"] = spread;
+  j["objective"] = mechanical_objective_json(first);
+  j["ga"] = mechanical_ga_json(s);
+  j["init"] = info.init.empty() ? ordered_json(nullptr) : ordered_json(info.init);
   return j.dump(2) + "\n";
 }
 

@@ -77,9 +77,32 @@ struct MechanicalRunInfo {
   int threads = 0;
   int ranks = 1;
   std::string centreline, grid, init;  // input paths, for the record
+  std::string duct_motion;             // --duct-motion, or empty
   MechanicalFigures reference;         // evaluate_design of the reference
   Genome reference_genome;
 };
+// With a moving duct, trajectory.duct_motion holds the motion as endoproto-simulate's report
+// does (formats' duct_motion_json_text) and trajectory.duct_motion_file its path; null without.
 std::string mechanical_report_json_text(const MechanicalRunInfo& info);
+
+// endoproto-optimise --cases at levels 2 and 3: the header keys, aggregate, cases_file, best
+// {score (the aggregate of the cases' f), n_links, link_lengths_mm, total_length_mm,
+// parameters, reached_every_target}, cases [{name, score (the case's f), the level's candidate
+// keys as in "best" of a single run but the design's, reference_cost, trajectory (with its grid
+// and duct_motion)}] (the best design on each case, in case order), spread {f, cost,
+// reach_fraction, max_distance_mm, max_contact_force_N, mean_contact_force_N, sma_energy_J:
+// {min, mean, max} over the cases}, objective and ga as a single run's.
+struct CohortMechanicalRunInfo {
+  const CohortMechanicalObjective* objective = nullptr;
+  const GaSettings* settings = nullptr;
+  const GaResult* result = nullptr;
+  int threads = 0;
+  int ranks = 1;
+  std::string cases_file;                                // input path, for the record
+  std::vector<std::string> centrelines, grids, duct_motions;  // per case (empty: none)
+  std::string init;
+  std::vector<MechanicalFigures> reference;  // per case: evaluate_design of the reference
+};
+std::string cohort_mechanical_report_json_text(const CohortMechanicalRunInfo& info);
 
 }  // namespace endoproto
