@@ -27,8 +27,16 @@ function(endoproto_gtest source)
     ENDOPROTO_SHARED_DATA="${ENDOPROTO_SHARED_DATA_DIR}"
     ENDOPROTO_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/tests DISCOVERY_TIMEOUT 60)
+  if(name IN_LIST ENDOPROTO_SERIAL_GTESTS)
+    gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/tests DISCOVERY_TIMEOUT 60
+                         PROPERTIES RUN_SERIAL ON)
+  else()
+    gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/tests DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
+# Suites whose tests take both cores (mpirun of 2 and 3 ranks, 2 threads each): run alone, so
+# that ctest -j2 does not run them beside another test.
+set(ENDOPROTO_SERIAL_GTESTS test_optimise_run_control test_cohort_cli)
 
 file(GLOB ENDOPROTO_FORMAT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/formats/test_*.cpp)
 foreach(t ${ENDOPROTO_FORMAT_TESTS})
