@@ -42,8 +42,9 @@ std::string level1_report_json_text(const Level1RunInfo& info);
 // cohort_objective.hpp), the level-1 best keys but the lengths, trajectory}] (the best design on
 // each case, in case order) and spread {score, f, reached_index, max_distance_mm,
 // mean_distance_mm, dist: {min, mean, max} over the cases}.
-struct CohortRunInfo {
-  const CohortLevel1Objective* objective = nullptr;
+template <class CohortObjectiveType>
+struct CohortInfo {
+  const CohortObjectiveType* objective = nullptr;
   const GaSettings* settings = nullptr;
   const GaResult* result = nullptr;
   int threads = 0;
@@ -52,6 +53,7 @@ struct CohortRunInfo {
   std::vector<std::string> centrelines;  // per case
   std::string init;
 };
+using CohortRunInfo = CohortInfo<CohortLevel1Objective>;
 std::string cohort_level1_report_json_text(const CohortRunInfo& info);
 
 // Levels 2 and 3. BEST.json is the decoded best candidate (mechanical_genes.hpp). The report
@@ -92,16 +94,9 @@ std::string mechanical_report_json_text(const MechanicalRunInfo& info);
 // and duct_motion)}] (the best design on each case, in case order), spread {f, cost,
 // reach_fraction, max_distance_mm, max_contact_force_N, mean_contact_force_N, sma_energy_J:
 // {min, mean, max} over the cases}, objective and ga as a single run's.
-struct CohortMechanicalRunInfo {
-  const CohortMechanicalObjective* objective = nullptr;
-  const GaSettings* settings = nullptr;
-  const GaResult* result = nullptr;
-  int threads = 0;
-  int ranks = 1;
-  std::string cases_file;                                // input path, for the record
-  std::vector<std::string> centrelines, grids, duct_motions;  // per case (empty: none)
-  std::string init;
-  std::vector<MechanicalFigures> reference;  // per case: evaluate_design of the reference
+struct CohortMechanicalRunInfo : CohortInfo<CohortMechanicalObjective> {
+  std::vector<std::string> grids, duct_motions;  // per case (empty: none)
+  std::vector<MechanicalFigures> reference;      // per case: evaluate_design of the reference
 };
 std::string cohort_mechanical_report_json_text(const CohortMechanicalRunInfo& info);
 
