@@ -65,12 +65,29 @@ std::string hex64(std::uint64_t v) {
 class MasterEvaluator final : public BatchEvaluator {
  public:
   MasterEvaluator(int size, const std::vector<int>& rank_threads, int threads)
-      : size_(size), rank_threads_(rank_threads), threads_(threads), pool_(threads + 1) {}
-  // ENDOPROTO_MPI_STATS set: the distribution's own cost, on stderr (scripts/bench-optimise).
+      : size_(size), rank_threads_(rank_threads), threads_(threads), pool_(threads + 1),
+        busy_s_(static_cast<std::size_t>(size), 0.0) {}
+  // ENDOPROTO_MPI_STATS set: the distribution's own cost, and where the evaluating threads'
+  // time went, on stderr (scripts/bench-optimise).
   ~MasterEvaluator() override {
-    if (std::getenv("ENDOPROTO_MPI_STATS") != nullptr && remote_ > 0)
-      std::fprintf(stderr, "MPI: %ld of %ld evaluations on other ranks; %.1f us of rank 0's time each to send, receive and "
-                   "decode\n", remote_, remote_ + local_.load(), 1e6 * message_s_ / double(remote_));
+    if (std::getenv("ENDOPROTO_MPI_STATS") == nullptr || remote_ == 0) return;
+    std::fprintf(stderr, "MPI: %ld of %ld evaluations on other ranks; %.1f us of rank 0's time each to send, receive and "
+                 "decode\n", remote_, remote_ + local_.load(), 1e6 * message_s_ / double(remote_));
+    // Each rank's threads could have evaluated for the batches' whole wall time: what they did
+    // not is idle, mostly at the generations' ends (the last evaluations of a generation run
+    // while the threads that finished wait for the next one).
+    double busy = 0.0, capacity = 0.0;
+    for (int r = 0; r < size_; ++r) {
+      const int t = r == 0 ? threads_ : rank_threads_[static_cast<std::size_t>(r)];
+      const double slots = batch_s_ * t;
+      busy += busy_s_[static_cast<std::size_t>(r)];
+      capacity += slots;
+      std::fprintf(stderr, "MPI: rank %d (%d threads) evaluated %.2f s of its %.2f s in the generations (%.0f %%)\n", r, t,
+                   busy_s_[static_cast<std::size_t>(r)], slots, slots > 0.0 ? 100.0 * busy_s_[static_cast<std::size_t>(r)] / slots : 0.0);
+    }
+    std::fprintf(stderr, "MPI: %ld generations took %.2f s, %.2f s of them after their last task was handed out; the "
+                 "evaluating threads were idle %.2f s of %.2f s (%.1f %%)\n", batches_, batch_s_, tail_s_,
+                 capacity - busy, capacity, capacity > 0.0 ? 100.0 * (capacity - busy) / capacity : 0.0);
   }
   // Workspace 0 belongs to the thread that talks to the ranks; 1..threads evaluate here.
   int workers() const override { return threads_ + 1; }
@@ -80,27 +97,68 @@ class MasterEvaluator final : public BatchEvaluator {
     const std::size_t n = batch.slots.size();
     std::atomic<std::size_t> next{0};
     std::atomic<bool> messenger{false};
+    const auto t0 = Clock::now();
+    std::mutex busy_mutex;
+    double local_busy = 0.0;
     pool_.parallel_for(static_cast<std::size_t>(threads_) + 1, [&](std::size_t, int worker) {
       if (!messenger.exchange(true)) {
         dispatch(batch, next);
         return;
       }
+      double busy = 0.0;
       for (std::size_t i; (i = next.fetch_add(1)) < n;) {
+        const auto e0 = Clock::now();
         evaluate_here(i, worker);
+        busy += seconds_since(e0);
         ++local_;
       }
+      note_dry(n, next, t0);
+      std::lock_guard<std::mutex> lock(busy_mutex);
+      local_busy += busy;
     });
+    const double wall = seconds_since(t0);
+    busy_s_[0] += local_busy;
+    batch_s_ += wall;
+    tail_s_ += wall - dry_at_s_;
+    dry_at_s_ = wall;
+    dry_noted_ = false;
+    ++batches_;
   }
 
  private:
+  using Clock = std::chrono::steady_clock;
+  static double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+  // The first time a thread finds the queue empty: the batch's last task has been handed out.
+  void note_dry(std::size_t n, const std::atomic<std::size_t>& next, Clock::time_point t0) {
+    if (next.load() < n) return;
+    std::lock_guard<std::mutex> lock(dry_mutex_);
+    if (!dry_noted_) {
+      dry_noted_ = true;
+      dry_at_s_ = seconds_since(t0);
+    }
+  }
+
   void dispatch(EvaluationBatch& batch, std::atomic<std::size_t>& next) {
     const std::size_t n = batch.slots.size();
-    std::vector<int> free(rank_threads_);
+    const auto t_batch = Clock::now();
+    // A rank holds one task beyond its threads while the queue is longer than all the threads
+    // of the run can take: its threads then start the next evaluation as they finish one,
+    // instead of waiting for rank 0's answer (a round trip of milliseconds on a loaded machine);
+    // near a generation's end each rank holds only what its threads evaluate, so that no task
+    // waits on a busy rank while another's threads are free.
+    int all_threads = threads_;
+    for (int r = 1; r < size_; ++r) all_threads += rank_threads_[static_cast<std::size_t>(r)];
+    std::vector<int> held(static_cast<std::size_t>(size_), 0);
+    const auto may_take = [&](int r) {
+      const int h = held[static_cast<std::size_t>(r)], t = rank_threads_[static_cast<std::size_t>(r)];
+      return h < t || (h == t && next.load() + static_cast<std::size_t>(all_threads) < n);
+    };
     std::size_t in_flight = 0;
     std::string failure;
     for (;;) {
       for (int r = 1; r < size_ && failure.empty(); ++r) {
-        while (free[static_cast<std::size_t>(r)] > 0) {
+        while (may_take(r)) {
           const std::size_t i = next.fetch_add(1);
           if (i >= n) break;
           const auto t0 = Clock::now();
@@ -110,11 +168,12 @@ class MasterEvaluator final : public BatchEvaluator {
           w.put<std::uint64_t>(batch.slots[i]);
           w.put((*batch.individuals)[batch.slots[i]].genome);
           send_bytes(w.bytes(), r, kTask);
-          message_s_ += std::chrono::duration<double>(Clock::now() - t0).count();
-          --free[static_cast<std::size_t>(r)];
+          message_s_ += seconds_since(t0);
+          ++held[static_cast<std::size_t>(r)];
           ++in_flight;
         }
       }
+      note_dry(n, next, t_batch);
       if (in_flight == 0 && (next.load() >= n || !failure.empty())) break;
       if (in_flight == 0) {
         std::this_thread::sleep_for(std::chrono::microseconds(200));
@@ -124,7 +183,7 @@ class MasterEvaluator final : public BatchEvaluator {
       const auto t0 = Clock::now();
       const std::string bytes = receive_bytes(status);
       --in_flight;
-      ++free[static_cast<std::size_t>(status.MPI_SOURCE)];
+      --held[static_cast<std::size_t>(status.MPI_SOURCE)];
       ByteReader r(bytes, "rank " + std::to_string(status.MPI_SOURCE));
       if (status.MPI_TAG == kFailure) {
         if (failure.empty()) failure = "rank " + std::to_string(status.MPI_SOURCE) + ": " + r.get_string("failure");
@@ -133,14 +192,14 @@ class MasterEvaluator final : public BatchEvaluator {
       }
       const std::size_t i = static_cast<std::size_t>(r.get<std::uint64_t>("task"));
       if (i >= n) throw std::runtime_error("rank " + std::to_string(status.MPI_SOURCE) + ": result for no task");
+      busy_s_[static_cast<std::size_t>(status.MPI_SOURCE)] += r.get<double>("seconds");
       (*batch.individuals)[batch.slots[i]].evaluation = r.get_evaluation("evaluation");
-      message_s_ += std::chrono::duration<double>(Clock::now() - t0).count();
+      message_s_ += seconds_since(t0);
       ++remote_;
     }
     if (!failure.empty()) throw std::runtime_error(failure);
   }
 
-  using Clock = std::chrono::steady_clock;
   int size_;
   std::vector<int> rank_threads_;
   int threads_;
@@ -148,6 +207,13 @@ class MasterEvaluator final : public BatchEvaluator {
   long remote_ = 0;
   std::atomic<long> local_{0};
   double message_s_ = 0.0;
+  // The evaluating threads' time, for ENDOPROTO_MPI_STATS: per rank, the seconds its threads
+  // evaluated; the batches' wall time; and the time from a batch's last hand-out to its end.
+  std::vector<double> busy_s_;
+  double batch_s_ = 0.0, tail_s_ = 0.0, dry_at_s_ = 0.0;
+  long batches_ = 0;
+  std::mutex dry_mutex_;
+  bool dry_noted_ = false;
 };
 
 }  // namespace
@@ -275,8 +341,11 @@ int MpiRun::serve(Objective& objective, const GaSettings& settings, int threads)
         ByteWriter out;
         int tag = kResult;
         try {
+          const auto t0 = std::chrono::steady_clock::now();
           const Evaluation e = evaluate_unit_slot(objective, t.genome, settings.seed, t.generation, t.slot, w);
           out.put<std::uint64_t>(t.id);
+          // Its wall time, for rank 0's figures of where the time went (not part of the result).
+          out.put<double>(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
           out.put(e);
         } catch (const std::exception& e) {
           tag = kFailure;

@@ -1,7 +1,7 @@
 // endoproto-optimise over MPI processes (mpirun, srun): rank 0 runs the genetic algorithm and
 // hands each generation's evaluations to the ranks one at a time as they free up (master-worker,
-// dynamic balance: a rank with T threads holds up to T evaluations); its own threads evaluate
-// from the same queue. Every rank builds the same objective from the same command line; an
+// dynamic balance: a rank with T threads holds up to T evaluations, T + 1 while the queue is
+// longer than all the run's threads take); its own threads evaluate from the same queue. Every rank builds the same objective from the same command line; an
 // evaluation travels as raw bytes (stages/optimise/ga_bytes.hpp): the task is (generation, slot,
 // genome), the result the Evaluation, every bit of it. Each result depends only on the genome and
 // its stream (seed, generation, slot), so a run gives the same bytes for any ranks x threads and
