@@ -97,6 +97,9 @@ int run_cohort_level1(const CohortRun& run, const endoproto::GaSettings& ga, end
     const endoproto::CohortCase& c = cases[i];
     if (!c.grid.empty())
       endoproto::fail(run.cases_path, "cases[" + std::to_string(i) + "].grid", "level 1 is geometric and takes no grid");
+    if (!c.duct_motion.empty())
+      endoproto::fail(run.cases_path, "cases[" + std::to_string(i) + "].duct_motion",
+                      "level 1 is geometric and takes no duct motion");
     endoproto::CentrelineReadOptions ro;
     ro.file_frame = *endoproto::parse_frame(c.frame);
     const endoproto::Centreline centreline = endoproto::read_centreline(c.centreline, ro);

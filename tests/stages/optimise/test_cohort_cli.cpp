@@ -192,6 +192,8 @@ TEST(OptimiseCohortCli, BadCasesFileIsOneLineNamingTheFieldAndWritesNothing) {
       {R"({"cases": [{"name": "a"}]})", "cases[0].centreline: missing"},
       {R"({"cases": [{"centreline": "straight.csv", "target": [1, 2]}]})", "cases[0].target"},
       {R"({"cases": [{"centreline": "straight.csv", "grid": "straight.csv"}]})", "cases[0].grid"},
+      {R"({"cases": [{"centreline": "straight.csv", "duct_motion": "straight.csv"}]})", "cases[0].duct_motion"},
+      {R"({"cases": [{"centreline": "straight.csv", "duct_motion": "missing.json"}]})", "cases[0].duct_motion: file"},
       {R"({"case": []})", "case: unknown key"},
       {R"({"cases": [)", "bad.json"}};
   for (const Bad& b : bad) {
