@@ -385,6 +385,19 @@ TEST(OptimiseRunControl, CohortCaseOutsideItsLumenIsRefusedNamingTheCase) {
   EXPECT_NE(r.err.find("outside.json: cases[1]: case 'astray': "), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("lies outside the grid's lumen"), std::string::npos) << r.err;
   EXPECT_FALSE(any_output("astray"));
+  // So is a case whose motion moves its entry out of its lumen (5 mm across a 3 mm radius).
+  breathing("far-across", "1, 0, 0", 5.0, 0.5);
+  write_text(work_dir() / "far-case.json", "{\"cases\": [{\"name\": \"s-curve\", \"centreline\": \"" +
+                                               duct().centreline.filename().string() + "\", \"grid\": \"" +
+                                               duct().grid.filename().string() +
+                                               "\", \"duct_motion\": \"far-across.json\"}]}");
+  const RunResult m = sh(program() + " --level 3 --cases " + q(work_dir() / "far-case.json") + " --init " +
+                         q(duct().level2_init) + " --insertion-speed 25" + cohort_outputs("far-case"));
+  EXPECT_EQ(m.exit_code, 1) << m.err;
+  EXPECT_EQ(line_count(m.err), 1) << m.err;
+  EXPECT_NE(m.err.find("far-case.json: cases[0]: case 's-curve': "), std::string::npos) << m.err;
+  EXPECT_NE(m.err.find("far-across.json: breathing.amplitude_mm: moves the duct's entry"), std::string::npos) << m.err;
+  EXPECT_FALSE(any_output("far-case"));
   // A case without a grid at level 3 is named too, before any simulation.
   write_text(work_dir() / "no-grid.json", "{\"cases\": [{\"centreline\": \"straight.json\"}]}");
   const RunResult g = sh(program() + " --level 3 --cases " + q(work_dir() / "no-grid.json") + " --init " +
