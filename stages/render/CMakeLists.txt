@@ -11,7 +11,8 @@ add_library(endoproto_render STATIC
   renderer.cpp
   colour_scale.cpp
   overview.cpp
-  overview_scene.cpp)
+  overview_scene.cpp
+  moving_duct.cpp)
 target_include_directories(endoproto_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_render
   PUBLIC endoproto_formats

@@ -14,6 +14,7 @@
 
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/chain_design.hpp"
+#include "formats/duct_motion.hpp"
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
@@ -22,6 +23,7 @@
 #include "stages/render/camera_path.hpp"
 #include "stages/render/frame_output.hpp"
 #include "stages/render/head_camera.hpp"
+#include "stages/render/moving_duct.hpp"
 #include "stages/render/overview.hpp"
 #include "stages/render/overview_legend.hpp"
 #include "stages/render/overview_scene.hpp"
@@ -78,9 +80,9 @@ std::optional<std::pair<double, double>> parse_range(const std::string& text) {
 // The overview pictures: the centreline, or the chain at the --at times (side by side in one
 // FILE.png, or one picture per time in a folder).
 int run_overview(const SurfaceMesh& mesh, const Centreline& centreline, const ChainTrajectory* trajectory,
-                 const ChainDesign* design, const std::string& centreline_path, const std::string& trajectory_path,
-                 const OverviewFlags& f, int width, int height, int threads, const std::string& out_path,
-                 bool quiet) {
+                 const ChainDesign* design, const DuctDeformation* deformation, const std::string& centreline_path,
+                 const std::string& trajectory_path, const OverviewFlags& f, int width, int height, int threads,
+                 const std::string& out_path, bool quiet) {
   const int strip = legend_strip_width(width);
   const int view_w = width - strip;
   if (view_w < 16) throw cli::UsageError("--size: an overview needs at least " + std::to_string(16 + strip) + " pixels of width");
@@ -121,10 +123,10 @@ int run_overview(const SurfaceMesh& mesh, const Centreline& centreline, const Ch
   if (times.empty()) times.push_back(trajectory->time_s.back());
   std::vector<std::size_t> samples;
   for (double t : times) samples.push_back(nearest_sample(*trajectory, t, trajectory_path));
-  // Framed on the duct alone, whatever the times asked for, so that snapshots compare from one
-  // call or several; the part of the chain still behind the entry, outside the duct, may fall
-  // outside the picture.
-  const Eigen::AlignedBox3d box = scene_box(mesh, {});
+  // Framed on the duct alone (over the whole run when it moved), whatever the times asked for, so
+  // that snapshots compare from one call or several; the part of the chain still behind the
+  // entry, outside the duct, may fall outside the picture.
+  const Eigen::AlignedBox3d box = deformation ? moving_duct_box(mesh, *deformation, *trajectory) : scene_box(mesh, {});
   ColourScale scale;
   scale.map = ColourMap::Plasma;
   const double fmax = max_contact_force(*trajectory);
@@ -142,7 +144,12 @@ int run_overview(const SurfaceMesh& mesh, const Centreline& centreline, const Ch
   Legend legend{scale, "contact force (N)", {}};
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const std::vector<TubeSegment> tubes = chain_tubes(*trajectory, *design, entry, samples[i], trajectory_path);
-    render_overview(mesh, tubes, view, scale, style, view_image, threads, "overview");
+    // The duct where it stood at that time (the chain is in the world frame).
+    if (deformation)
+      render_overview(moved_mesh(mesh, *deformation, wall_pose(*trajectory, samples[i])), tubes, view, scale, style,
+                      view_image, threads, "overview");
+    else
+      render_overview(mesh, tubes, view, scale, style, view_image, threads, "overview");
     const int slot = single ? static_cast<int>(i) : 0;
     if (slot == 0) {
       panel_row.rgb.assign(3 * static_cast<std::size_t>(panel_row.width) * static_cast<std::size_t>(height), 255);
@@ -180,7 +187,7 @@ int main(int argc, char** argv) {
       "endoproto-render"};
   cli::CommonFlags common;
   cli::add_common_flags(app, common);
-  std::string mesh_path, centreline_path, trajectory_path, design_path, out_path;
+  std::string mesh_path, centreline_path, trajectory_path, design_path, out_path, motion_path;
   std::string size = "640x480", light = "head", colour = "tissue", input_frame = "lps";
   double fov = 90.0, step = 0.5, smoothing = 3.0, fps = 25.0, light_range = 8.0;
   int branch = 0, every = 1, threads = 0;
@@ -192,6 +199,10 @@ int main(int argc, char** argv) {
   auto* traj_opt = app.add_option("--trajectory", trajectory_path,
                                   "Simulated chain trajectory (.csv of endoproto-simulate): the camera "
                                   "rides on the head link");
+  auto* motion_opt = app.add_option(
+      "--duct-motion", motion_path,
+      "Duct-motion specification of the trajectory's run (endoproto-duct-motion JSON): its grid_sequence "
+      "moves the wall (the trajectory's wall columns carry breathing, mm, and pulsation, without it)");
   auto* design_opt = app.add_option("--design", design_path,
                                     "Chain design (JSON) of the trajectory: link lengths and joint axes");
   app.add_option("--out", out_path,
@@ -273,6 +284,7 @@ int main(int argc, char** argv) {
   design_opt->needs(traj_opt);
   for (CLI::Option* o : {step_opt, branch_opt, smooth_opt}) o->excludes(traj_opt);
   every_opt->needs(traj_opt);
+  motion_opt->needs(traj_opt);
 
   return cli::run(app, argc, argv, [&] {
     const bool overview = view == "overview";
@@ -295,27 +307,48 @@ int main(int argc, char** argv) {
     CentrelineReadOptions cl_options;
     cl_options.file_frame = frame;
     const Centreline centreline = read_centreline(centreline_path, cl_options);
+    std::optional<ChainTrajectory> trajectory;
+    std::optional<DuctMotion> motion;
+    std::optional<DuctDeformation> deformation;
+    if (!trajectory_path.empty()) {
+      trajectory = read_trajectory_csv(trajectory_path);
+      if (!motion_path.empty()) {
+        motion = read_duct_motion(motion_path);
+        if (!trajectory->moving_wall())
+          fail(trajectory_path, "wall_dx_mm",
+               "no wall columns: the run was not in a moving duct, yet --duct-motion " + motion_path + " is given");
+      }
+      // The wall as it moved: its vertices deform under a pulsation or a grid sequence; a rigid
+      // offset alone moves the camera (the overview: the mesh) instead.
+      if (trajectory->moving_wall()) deformation.emplace(mesh, centreline, motion ? &*motion : nullptr, centreline_path);
+    }
 
     if (overview) {
       std::smatch m;
       std::regex_match(size, m, kSizePattern);
       std::optional<ChainDesign> design;
-      std::optional<ChainTrajectory> trajectory;
-      if (!trajectory_path.empty()) {
-        design = read_chain_design(design_path);
-        trajectory = read_trajectory_csv(trajectory_path);
-      }
+      if (!trajectory_path.empty()) design = read_chain_design(design_path);
       return run_overview(mesh, centreline, trajectory ? &*trajectory : nullptr, design ? &*design : nullptr,
-                          centreline_path, trajectory_path, ov, std::stoi(m[1]), std::stoi(m[2]), threads, out_path,
-                          common.quiet);
+                          deformation ? &*deformation : nullptr, centreline_path, trajectory_path, ov,
+                          std::stoi(m[1]), std::stoi(m[2]), threads, out_path, common.quiet);
     }
 
     std::vector<Camera> cameras;
-    if (!trajectory_path.empty()) {
+    std::vector<WallPose> walls;  // per camera, for a moving duct
+    bool deforms = false;
+    if (trajectory) {
       const ChainDesign design = read_chain_design(design_path);
-      const ChainTrajectory trajectory = read_trajectory_csv(trajectory_path);
       const DuctEntryPose entry = duct_entry_pose(centreline, centreline_path);
-      cameras = head_cameras(trajectory, design, entry, fov, every, trajectory_path);
+      cameras = head_cameras(*trajectory, design, entry, fov, every, trajectory_path);
+      if (deformation) {
+        // A rigid offset o: the camera at p in the duct displaced by o sees what the camera at
+        // p - o sees in the still duct, exactly (the mesh stays where the ray casting was built).
+        for (std::size_t i = 0; i < cameras.size(); ++i) {
+          walls.push_back(wall_pose(*trajectory, i * static_cast<std::size_t>(every)));
+          cameras[i].position_mm -= walls.back().offset_mm;
+          deforms = deforms || deformation->deforms(walls.back());
+        }
+      }
     } else {
       FlythroughOptions f;
       f.branch = branch;
@@ -330,6 +363,7 @@ int main(int argc, char** argv) {
     const int width = std::stoi(m[1]), height = std::stoi(m[2]);
     RendererOptions ro;
     ro.threads = threads;
+    ro.deformable = deforms;
     Renderer renderer(mesh, ro, mesh_path);
     Headlight headlight;
     headlight.reference_mm = light_range;
@@ -353,11 +387,20 @@ int main(int argc, char** argv) {
     const std::size_t frames = cameras.size();
     FrameOutputOptions fo;
     fo.fps = fps;
-    double render_s = 0.0;
+    double render_s = 0.0, refit_s = 0.0;
     long long rays = 0, hits = 0;
+    std::size_t refits = 0;
+    std::vector<Eigen::Vector3d> moved;
+    std::optional<WallPose> shown;  // the pose the renderer's vertices stand at
     const auto t0 = Clock::now();
     progress("frames", 0.0);
     write_frames(out_path, cameras.size(), fo, [&](std::size_t i, RgbImage& image) {
+      if (deforms && (!shown || shown->radius_scale != walls[i].radius_scale || shown->time_s != walls[i].time_s)) {
+        deformation->vertices(walls[i], moved);
+        refit_s += renderer.set_vertices(moved);
+        ++refits;
+        shown = walls[i];
+      }
       const auto r0 = Clock::now();
       const RenderStats s = renderer.render(cameras[i], width, height, headlight, image);
       render_s += std::chrono::duration<double>(Clock::now() - r0).count();
@@ -371,6 +414,11 @@ int main(int argc, char** argv) {
                   "with output; %.2f%% of rays hit the wall\n",
                   cameras.size(), width, height, out_path.c_str(), cameras.size() / std::max(render_s, 1e-9),
                   cameras.size() / std::max(total_s, 1e-9), rays ? 100.0 * static_cast<double>(hits) / rays : 0.0);
+    if (refits > 0) {
+      cli::log_event("refit", {{"frames", refits}, {"ms_per_frame", 1e3 * refit_s / refits}});
+      if (!common.quiet)
+        std::printf("endoproto-render: the moving wall refitted %zu times, %.2f ms each\n", refits, 1e3 * refit_s / refits);
+    }
     return 0;
   });
 }

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -113,6 +114,8 @@ struct FrameJob {
 struct Renderer::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
+  RTCGeometry geometry = nullptr;  // owned by the scene; kept for set_vertices
+  bool deformable = false;
   std::vector<float> vertices;  // xyz per vertex relative to centre, plus one float of padding
   std::vector<unsigned> indices;
   std::vector<Eigen::Vector3d> face_normals;  // unit, LPS, from the winding
@@ -126,6 +129,8 @@ struct Renderer::Impl {
   std::vector<long long> tile_hits;
 
   explicit Impl(int threads) : pool(threads) {}
+  // The vertices relative to the centre in single precision, and the face normals.
+  void load_vertices(const std::vector<Eigen::Vector3d>& v);
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
     if (device) rtcReleaseDevice(device);
@@ -257,38 +262,30 @@ Renderer::Renderer(const SurfaceMesh& mesh, const RendererOptions& options, std:
   m.centre = 0.5 * (lo + hi);
   const std::size_t nv = mesh.vertices.size(), nf = mesh.faces.size();
   m.vertex_count = nv;
-  // Embree reads vertices with 16-byte loads: one float of padding after the last.
-  m.vertices.assign(3 * nv + 1, 0.0f);
-  for (std::size_t v = 0; v < nv; ++v)
-    for (int k = 0; k < 3; ++k)
-      m.vertices[3 * v + static_cast<std::size_t>(k)] = static_cast<float>(mesh.vertices[v][k] - m.centre[k]);
+  m.deformable = options.deformable;
   m.indices.resize(3 * nf);
-  m.face_normals.resize(nf);
-  for (std::size_t f = 0; f < nf; ++f) {
-    const auto& t = mesh.faces[f];
-    for (std::size_t k = 0; k < 3; ++k) m.indices[3 * f + k] = static_cast<unsigned>(t[k]);
-    const Eigen::Vector3d& a = mesh.vertices[static_cast<std::size_t>(t[0])];
-    const Eigen::Vector3d n = (mesh.vertices[static_cast<std::size_t>(t[1])] - a)
-                                  .cross(mesh.vertices[static_cast<std::size_t>(t[2])] - a);
-    const double len = n.norm();
-    m.face_normals[f] = len > 0.0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
-  }
+  for (std::size_t f = 0; f < nf; ++f)
+    for (std::size_t k = 0; k < 3; ++k) m.indices[3 * f + k] = static_cast<unsigned>(mesh.faces[f][k]);
+  m.load_vertices(mesh.vertices);
 
   const std::string config = "threads=" + std::to_string(m.pool.size());
   m.device = rtcNewDevice(config.c_str());
   if (!m.device) throw std::runtime_error("ray casting: cannot create an Embree device");
   m.scene = rtcNewScene(m.device);
-  // The scene is built once and cast against many millions of times: the better tree pays.
-  rtcSetSceneBuildQuality(m.scene, RTC_BUILD_QUALITY_HIGH);
+  // The scene is built once and cast against many millions of times: the better tree pays. A
+  // deformable mesh: Embree honours a geometry's refit quality in a low-quality (two-level) scene.
+  if (m.deformable) rtcSetSceneFlags(m.scene, RTC_SCENE_FLAG_DYNAMIC);
+  rtcSetSceneBuildQuality(m.scene, m.deformable ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_HIGH);
   RTCGeometry geom = rtcNewGeometry(m.device, RTC_GEOMETRY_TYPE_TRIANGLE);
   rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, m.vertices.data(), 0,
                              3 * sizeof(float), nv);
   rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, m.indices.data(), 0,
                              3 * sizeof(unsigned), nf);
-  rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_HIGH);
+  rtcSetGeometryBuildQuality(geom, m.deformable ? RTC_BUILD_QUALITY_REFIT : RTC_BUILD_QUALITY_HIGH);
   rtcCommitGeometry(geom);
   rtcAttachGeometry(m.scene, geom);
   rtcReleaseGeometry(geom);
+  m.geometry = geom;
   rtcCommitScene(m.scene);
   const RTCError err = rtcGetDeviceError(m.device);
   if (err != RTC_ERROR_NONE)
@@ -296,6 +293,40 @@ Renderer::Renderer(const SurfaceMesh& mesh, const RendererOptions& options, std:
 }
 
 Renderer::~Renderer() = default;
+
+void Renderer::Impl::load_vertices(const std::vector<Eigen::Vector3d>& v) {
+  const std::size_t nv = v.size(), nf = indices.size() / 3;
+  // Embree reads vertices with 16-byte loads: one float of padding after the last.
+  vertices.resize(3 * nv + 1, 0.0f);
+  for (std::size_t i = 0; i < nv; ++i)
+    for (int k = 0; k < 3; ++k) vertices[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(v[i][k] - centre[k]);
+  face_normals.resize(nf);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const Eigen::Vector3d& a = v[indices[3 * f]];
+    const Eigen::Vector3d n = (v[indices[3 * f + 1]] - a).cross(v[indices[3 * f + 2]] - a);
+    const double len = n.norm();
+    face_normals[f] = len > 0.0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
+  }
+}
+
+double Renderer::set_vertices(const std::vector<Eigen::Vector3d>& vertices_mm) {
+  Impl& m = *impl_;
+  if (!m.deformable) fail("renderer", "deformable", "set_vertices needs a renderer made with options.deformable");
+  if (vertices_mm.size() != m.vertex_count)
+    fail("renderer", "vertices", "expected " + std::to_string(m.vertex_count) + " vertices, got " +
+                                     std::to_string(vertices_mm.size()));
+  for (std::size_t i = 0; i < vertices_mm.size(); ++i)
+    if (!vertices_mm[i].allFinite()) fail("renderer", "vertices[" + std::to_string(i) + "]", "not finite");
+  const auto t0 = std::chrono::steady_clock::now();
+  m.load_vertices(vertices_mm);
+  rtcUpdateGeometryBuffer(m.geometry, RTC_BUFFER_TYPE_VERTEX, 0);
+  rtcCommitGeometry(m.geometry);
+  rtcCommitScene(m.scene);
+  const RTCError err = rtcGetDeviceError(m.device);
+  if (err != RTC_ERROR_NONE)
+    throw std::runtime_error("ray casting: Embree refit failed (error " + std::to_string(err) + ")");
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 
 int Renderer::threads() const { return impl_->pool.size(); }
 std::size_t Renderer::triangle_count() const { return impl_->face_normals.size(); }

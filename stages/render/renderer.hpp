@@ -41,6 +41,9 @@ struct RendererOptions {
   int threads = 0;  // <= 0: one per hardware core
   // How many rays go into one packet: 16, 8, 4 (SIMD packets) or 1 (single rays, a tile at a time).
   int packet_size = 16;
+  // Vertices that move between frames (set_vertices): a two-level structure whose mesh is refitted
+  // (Embree's refit build quality) rather than rebuilt. A still mesh keeps the high-quality tree.
+  bool deformable = false;
 };
 
 struct RayHit {
@@ -62,6 +65,11 @@ class Renderer {
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
+
+  // Moves the mesh's vertices (as many as it has, LPS mm; the triangles stay) and refits the
+  // ray-casting structure over them; needs options.deformable. Returns the refit's time, s.
+  // Throws FormatError on a wrong count, a non-finite vertex or a still renderer.
+  double set_vertices(const std::vector<Eigen::Vector3d>& vertices_mm);
 
   int threads() const;
   std::size_t triangle_count() const;

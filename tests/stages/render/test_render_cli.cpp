@@ -192,3 +192,98 @@ TEST(RenderCli, RefusesFlagsOfTheOtherView) {
 }
 
 }  // namespace
+
+namespace {
+
+// A straight duct of radius `radius` along +z and its centreline of the same radius, both
+// displaced by `shift` (LPS mm).
+void write_straight_duct(const Scratch& dir, const std::string& stem, double radius, const Eigen::Vector3d& shift) {
+  render::testing::Tube duct;
+  duct.radius = radius;
+  duct.length = 60.0;
+  duct.offset = Eigen::Vector3d(-140.0, 20.0, 10.0);
+  write_mesh(dir / (stem + ".vtp"), duct.mesh());
+  duct.radius = 6.0;  // the centreline's radius: the imaged duct's, as the simulator saw it
+  duct.offset += shift;
+  Centreline c;
+  CentrelineBranch b;
+  for (int i = 0; i <= 60; ++i) {
+    CentrelinePoint p;
+    p.position_mm = duct.offset + Eigen::Vector3d(0, 0, i);
+    p.radius_mm = duct.radius;
+    p.arc_mm = i;
+    p.tangent = Eigen::Vector3d::UnitZ();
+    b.points.push_back(p);
+  }
+  b.start_node = 0;
+  b.end_node = 1;
+  c.branches.push_back(b);
+  CentrelineNode s, e;
+  s.kind = NodeKind::Source;
+  s.position_mm = b.points.front().position_mm;
+  e.kind = NodeKind::End;
+  e.position_mm = b.points.back().position_mm;
+  c.nodes = {s, e};
+  write_centreline(dir / (stem + "-cl.vtp"), c);
+}
+
+}  // namespace
+
+TEST(RenderCli, TheHeadCameraSeesTheDuctAsItMoved) {
+  const Scratch dir;
+  ChainDesign d;
+  d.links.lengths_mm = {8, 8, 8};
+  write_chain_design(dir / "design.json", d);
+  // A run in a breathing, pulsating duct: per sample the duct's offset and radius scale.
+  const std::vector<Eigen::Vector3d> offsets = {{0, 0, 0}, {0.5, -0.25, 1.5}, {-0.75, 0.5, -2.0}};
+  const std::vector<double> scales = {0.0, 0.05, -0.04};
+  const double angles[3][3] = {{0, 0, 0}, {0, 6, 0}, {4, -5, 3}}, f0[3] = {0, 0, 0};
+  ChainTrajectory moving;
+  moving.links = 3;
+  for (std::size_t i = 0; i < 3; ++i) {
+    moving.append(0.5 * double(i), 10.0 + 10.0 * double(i), angles[i], f0);
+    moving.append_wall(offsets[i].data(), scales[i]);
+  }
+  write_trajectory_csv(dir / "moving.csv", moving);
+  write_straight_duct(dir, "duct", 6.0, Eigen::Vector3d::Zero());
+  const std::string flags = " --design " + (dir / "design.json") + " --size 96x72 --quiet";
+  RunResult r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --trajectory " +
+                        (dir / "moving.csv") + flags + " --out " + (dir / "moving"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (std::size_t i = 0; i < 3; ++i) {
+    // The truth: the still camera (the chain placed from the centreline displaced by -o) in the
+    // analytic tube of radius R (1 + s), a still mesh, rendered as any static run.
+    const std::string stem = "still" + std::to_string(i);
+    write_straight_duct(dir, stem, 6.0 * (1.0 + scales[i]), -offsets[i]);
+    ChainTrajectory one;
+    one.links = 3;
+    one.append(0.0, moving.insertion_mm[i], angles[i], f0);
+    write_trajectory_csv(dir / (stem + ".csv"), one);
+    r = dir.run("--mesh " + (dir / (stem + ".vtp")) + " --centreline " + (dir / (stem + "-cl.vtp")) + " --trajectory " +
+                (dir / (stem + ".csv")) + flags + " --out " + (dir / stem));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const cv::Mat want = cv::imread(dir / (stem + "/frame_00000.png"));
+    char name[32];
+    std::snprintf(name, sizeof name, "moving/frame_%05zu.png", i);
+    const cv::Mat got = cv::imread(dir / name);
+    ASSERT_FALSE(want.empty());
+    ASSERT_FALSE(got.empty());
+    // The two differ by the rounding of the shifted camera (1e-14 mm) and of the pulsated vertices
+    // (1e-15 mm) and by the refitted tree against the still one, which can only decide a ray that
+    // grazes an edge between two facets differently: a few pixels at most, a few levels each.
+    ASSERT_EQ(want.size(), got.size());
+    int differing = 0, worst = 0;
+    for (int y = 0; y < want.rows; ++y)
+      for (int x = 0; x < want.cols; ++x) {
+        int d = 0;
+        for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(pixel(want, x, y)[c]) - int(pixel(got, x, y)[c])));
+        differing += d > 0;
+        worst = std::max(worst, d);
+      }
+    EXPECT_LE(differing, 96 * 72 / 200) << "sample " << i;
+    EXPECT_LE(worst, 16) << "sample " << i;
+  }
+  // The still run's frames are not those of the moving one (the test can fail).
+  const cv::Mat first = cv::imread(dir / "moving/frame_00001.png"), still = cv::imread(dir / "still0/frame_00000.png");
+  EXPECT_GT(cv::norm(first, still, cv::NORM_L1), 1000.0);
+}
