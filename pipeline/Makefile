@@ -290,6 +290,31 @@ $(PICS)/snapshots-%.png: $(OUT)/sim/%.csv $(MESH) $(CL) $(DESIGN) $(RENDER) $(SN
 	  --trajectory $< --design $(DESIGN) --at $(SNAPSHOT_TIMES) $(SNAPSHOT_ARGS) --out $@
 endif
 
+# The moving duct's runs (DUCT_MOTION) seen the same way, the wall where it stood at each frame
+# (the trajectory's wall columns; the specification for a grid sequence): static pattern rules,
+# which take precedence over the pattern rules above.
+ifneq ($(strip $(DUCT_MOTION)),)
+MOVING_ENDOSCOPE := $(foreach c,$(CONTROLLERS),$(PICS)/endoscope-$(c)-moving.txt)
+ALL += $(MOVING_ENDOSCOPE)
+$(MOVING_ENDOSCOPE): $(PICS)/endoscope-%-moving.txt: $(OUT)/sim/%-moving.json $(MESH) $(CL) $(DESIGN) $(RENDER) \
+    $(DUCT_MOTION) $(ENDOSCOPE_STAMP)
+	@mkdir -p $(@D)
+	$(TIMED) $(T)/endoscope-$*-moving.s $(RENDER) --quiet --mesh $(MESH) --centreline $(CL) \
+	  --trajectory $(OUT)/sim/$*-moving.csv --duct-motion $(DUCT_MOTION) --design $(DESIGN) \
+	  --every $(ENDOSCOPE_EVERY) $(ENDOSCOPE_ARGS) --out $(PICS)/endoscope-$*-moving
+	cd $(PICS) && ls endoscope-$*-moving/frame_*.png > $@
+ifeq ($(SNAPSHOTS),yes)
+MOVING_SNAPSHOTS := $(foreach c,$(CONTROLLERS),$(PICS)/snapshots-$(c)-moving.png)
+ALL += $(MOVING_SNAPSHOTS)
+$(MOVING_SNAPSHOTS): $(PICS)/snapshots-%-moving.png: $(OUT)/sim/%-moving.json $(MESH) $(CL) $(DESIGN) $(RENDER) \
+    $(DUCT_MOTION) $(SNAPSHOT_STAMP)
+	@mkdir -p $(@D)
+	$(TIMED) $(T)/snapshots-$*-moving.s $(RENDER) --quiet --view overview --mesh $(MESH) --centreline $(CL) \
+	  --trajectory $(OUT)/sim/$*-moving.csv --duct-motion $(DUCT_MOTION) --design $(DESIGN) \
+	  --at $(SNAPSHOT_TIMES) $(SNAPSHOT_ARGS) --out $@
+endif
+endif
+
 # ---- The report -------------------------------------------------------------------------------
 REPORT := $(OUT)/report.html
 $(REPORT): $(ALL) $(MAKE_REPORT) $(CASE_FILE) \

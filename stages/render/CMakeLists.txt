@@ -2,6 +2,12 @@
 # outside overview (overview*.cpp). Embree stays PRIVATE inside renderer.cpp and overview.cpp (and
 # embree_ray.hpp, which only they include); the library reads and writes no file. Frame output (PNG, MP4 through OpenCV) and the overview's
 # colour bar are a library of their own for the two programs and their tests.
+# The duct as it moved in a run (no ray casting): for the renderer and for the simulator's
+# ParaView series of the moving duct.
+add_library(endoproto_moving_duct STATIC moving_duct.cpp)
+target_include_directories(endoproto_moving_duct PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(endoproto_moving_duct PUBLIC endoproto_formats)
+
 add_library(endoproto_render STATIC
   camera.cpp
   headlight.cpp
@@ -11,11 +17,10 @@ add_library(endoproto_render STATIC
   renderer.cpp
   colour_scale.cpp
   overview.cpp
-  overview_scene.cpp
-  moving_duct.cpp)
+  overview_scene.cpp)
 target_include_directories(endoproto_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_render
-  PUBLIC endoproto_formats
+  PUBLIC endoproto_formats endoproto_moving_duct
   PRIVATE embree Threads::Threads)
 
 add_library(endoproto_render_output STATIC frame_output.cpp overview_legend.cpp)

@@ -20,8 +20,8 @@ endoproto_solver_lto_objects(endoproto_simulate)
 # The PNG snapshots (--frames) are the program's, so the library stays free of OpenCV. They are
 # drawn with OpenCV and encoded by formats/png_encode: OpenCV's codec library would load over a
 # hundred shared libraries (through GDAL) at every start, 0.13 s of a short run.
-add_executable(endoproto-simulate main.cpp snapshots.cpp)
-target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json
+add_executable(endoproto-simulate main.cpp snapshots.cpp duct_series.cpp)
+target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_moving_duct endoproto_cli nlohmann_json::nlohmann_json
                       opencv_core opencv_imgproc)
 endoproto_solver_lto_program(endoproto-simulate)
 

@@ -17,10 +17,12 @@
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/trajectory_io.hpp"
+#include "formats/mesh_io/mesh_io.hpp"
 #include "formats/trajectory_vtp.hpp"
 #include "stages/common/cli_main.hpp"
 #include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
+#include "stages/simulate/duct_series.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "stages/simulate/moving_wall.hpp"
 #include "stages/simulate/snapshots.hpp"
@@ -52,14 +54,21 @@ const char* controller_name(ControllerType t) {
 
 // Writes the trajectory (.csv, or the .vtp time series with the links' world geometry), the
 // report, then the snapshots (when asked); a failure removes what was written before it.
+// The ParaView series of a moving duct (--duct-mesh): the imaged wall mesh and the motion.
+struct SeriesInputs {
+  const SurfaceMesh* mesh = nullptr;
+  const DuctMotion* motion = nullptr;
+};
+
 void write_outputs(const std::filesystem::path& out, const std::optional<std::filesystem::path>& report,
                    const ChainTrajectory& t, const json& j, const SimulationModel& model,
-                   const Centreline* duct, const std::string& frames) {
+                   const Centreline* duct, const std::string& frames, const SeriesInputs& series = {}) {
   std::vector<Eigen::Vector3d> points;
   if (!frames.empty() || file_extension(out) == ".vtp") points = trajectory_joint_points_mm(model, t);
   if (file_extension(out) == ".vtp") write_trajectory_vtp(out, t, points);
   else write_trajectory_csv(out, t);
   try {
+    if (series.mesh) write_duct_series(out, t, points, *series.mesh, *duct, *series.motion);
     if (report) write_file_atomic(*report, j.dump(2) + "\n");
     if (!frames.empty()) {
       SnapshotOptions so;
@@ -69,6 +78,10 @@ void write_outputs(const std::filesystem::path& out, const std::optional<std::fi
   } catch (...) {
     std::error_code ec;
     std::filesystem::remove(out, ec);
+    if (series.mesh) {
+      std::filesystem::remove(duct_series_path(out), ec);
+      std::filesystem::remove_all(out.parent_path() / (out.stem().string() + "-series"), ec);
+    }
     if (report) std::filesystem::remove(*report, ec);
     throw;
   }
@@ -141,6 +154,12 @@ int main(int argc, char** argv) {
       "period s, phase rad, drift mm/s), pulsation (the lumen's radius changing by a fraction, period s) or a "
       "sequence of distance grids at given times (s); the contact uses the wall's position and velocity at "
       "each step's time; default: the duct stands still");
+  std::string duct_mesh_path;
+  auto* duct_mesh_opt = app.add_option(
+      "--duct-mesh", duct_mesh_path,
+      "With --duct-motion and a .vtp --out: the duct's wall mesh as imaged (.vtp .stl .ply .obj, LPS mm), written "
+      "where it stood beside the chain at up to 100 samples as a ParaView time series OUT.pvd (folder OUT-series/)");
+  duct_mesh_opt->needs(motion_opt);
   auto* step_opt = app.add_option("--step-order", step_order, "Figure 4 experiment: order every joint DEG at t = 0");
   step_opt->excludes("--grid")->excludes("--centreline")->excludes("--gravity")->excludes("--insertion-force")
       ->excludes(target_opt)->excludes(motion_opt);
@@ -150,6 +169,8 @@ int main(int argc, char** argv) {
   return endoproto::cli::run(app, argc, argv, [&]() -> int {
     if (file_extension(out_path) != ".csv" && file_extension(out_path) != ".vtp")
       fail(out_path, "--out", "the trajectory is written as .csv or .vtp");
+    if (!duct_mesh_path.empty() && file_extension(out_path) != ".vtp")
+      throw endoproto::cli::UsageError("--duct-mesh: the ParaView series goes beside a .vtp --out (got " + out_path + ")");
     std::optional<Eigen::Vector3d> target_mm;
     if (!target.empty()) {
       target_mm = endoproto::cli::parse_point("--target", target);
@@ -314,7 +335,10 @@ int main(int argc, char** argv) {
       j["max_wall_displacement_mm"] = r.max_wall_displacement_mm;
       j["max_wall_speed_mm_s"] = r.max_wall_speed_mm_s;
     }
-    write_outputs(out_path, report, r.trajectory, j, model, &cl, frames);
+    std::optional<SurfaceMesh> duct_mesh;
+    if (!duct_mesh_path.empty()) duct_mesh = read_mesh(duct_mesh_path);
+    write_outputs(out_path, report, r.trajectory, j, model, &cl, frames,
+                  {duct_mesh ? &*duct_mesh : nullptr, motion ? &*motion : nullptr});
     return 0;
   });
 }

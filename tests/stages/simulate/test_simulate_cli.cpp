@@ -14,8 +14,10 @@
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/chain_design.hpp"
 #include "formats/distance_grid_io.hpp"
+#include "formats/mesh_io/mesh_io.hpp"
 #include "formats/trajectory_io.hpp"
 #include "formats/vtk/polydata.hpp"
+#include "tests/stages/render/render_test_support.hpp"
 #include "tests/support/process.hpp"
 #include "tests/support/scratch.hpp"
 
@@ -355,4 +357,70 @@ TEST(SimulateCli, DuctMotionIsValidatedAndRecorded) {
   ASSERT_TRUE(t.moving_wall());
   for (std::size_t i = 0; i < t.samples(); ++i)
     EXPECT_NEAR(t.wall_offset_mm[3 * i + 2], 3.0 * std::sin(2.0 * std::numbers::pi * t.time_s[i]), 1e-12);
+}
+
+TEST(SimulateCli, ADuctMeshGivesAParaViewSeriesOfTheWallAsItMoved) {
+  const fs::path design = write_design("series.json", {10, 10});
+  const fs::path grid = work_dir() / "series-tube.mha", cl = work_dir() / "series-tube-cl.json";
+  write_tube(grid, cl, 0.0);
+  // The imaged wall: a 48-gon prism of circumradius 4 mm along the tube, z in [-5, 95].
+  render::testing::Tube tube;
+  tube.radius = 4.0;
+  tube.length = 100.0;
+  tube.offset = Eigen::Vector3d(0, 0, -5);
+  const SurfaceMesh imaged = tube.mesh();
+  const fs::path mesh = work_dir() / "series-tube.vtp";
+  write_mesh(mesh, imaged);
+  const fs::path motion = work_dir() / "series-motion.json";
+  std::ofstream(motion) << R"({"format": "endoproto-duct-motion", "version": 1,
+    "breathing": {"axis": [0, 0, 1], "amplitude_mm": 3, "period_s": 1},
+    "pulsation": {"fraction": 0.05, "period_s": 0.5}})";
+  const std::string base = "--grid " + grid.string() + " --centreline " + cl.string() + " --design " + design.string() +
+                           " --insertion-speed 10 --duration 0.3 --duct-motion " + motion.string() + " --duct-mesh " +
+                           mesh.string();
+  // Beside a .csv there is no series: a usage error, nothing written.
+  const fs::path csv = work_dir() / "series.csv";
+  fs::remove(csv);
+  RunResult r = run(base + " --out " + csv.string());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_FALSE(fs::exists(csv));
+
+  const fs::path out = work_dir() / "series.vtp", pvd = work_dir() / "series.pvd";
+  r = run(base + " --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(pvd);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string x = text.str();
+  // 31 samples (the first step's, then every 0.01 s to 0.3 s; at most 100 are written, so every
+  // one), each a duct and a chain.
+  std::size_t datasets = 0;
+  for (std::size_t at = x.find("<DataSet"); at != std::string::npos; at = x.find("<DataSet", at + 1)) ++datasets;
+  EXPECT_EQ(datasets, 2u * 31u);
+  EXPECT_NE(x.find(R"(part="1" file="series-series/chain_00030.vtp")"), std::string::npos) << x;
+  // Each duct where the contact saw it: the prism's wall at R (1 + s(t)) about the axis moved by
+  // o(t), s(t) = 0.05 sin(4 pi t), o(t) = 3 sin(2 pi t) along z (the sample's time from the .pvd).
+  for (int i : {0, 7, 30}) {
+    char name[40];
+    std::snprintf(name, sizeof name, "series-series/duct_%05d.vtp", i);
+    const std::string key = std::string("file=\"") + name + "\"";
+    const std::size_t at = x.rfind("timestep=\"", x.find(key));
+    const double t = std::stod(x.substr(at + 10));
+    const double s = 0.05 * std::sin(4.0 * std::numbers::pi * t), o = 3.0 * std::sin(2.0 * std::numbers::pi * t);
+    const SurfaceMesh moved = read_mesh(work_dir() / name);
+    ASSERT_EQ(moved.vertices.size(), imaged.vertices.size());
+    std::size_t checked = 0;
+    for (std::size_t v = 0; v < imaged.vertices.size(); ++v) {
+      const Eigen::Vector3d& a = imaged.vertices[v];
+      const double r0 = a.head<2>().norm();
+      // Along the centreline's span (z in [0, 80]); beyond its ends the wall moves away from the
+      // end point, as the grid's capped duct would.
+      if (a.z() < 0.0 || a.z() > 80.0) continue;
+      ++checked;
+      // The trajectory's columns round the offset and scale to 17 digits, the .vtp to float.
+      EXPECT_NEAR(moved.vertices[v].head<2>().norm(), r0 > 0.0 ? 4.0 * (1.0 + s) : 0.0, 1e-5) << name << " " << v;
+      EXPECT_NEAR(moved.vertices[v].z(), a.z() + o, 1e-5) << name << " " << v;
+    }
+    EXPECT_GT(checked, 700u);
+  }
 }
