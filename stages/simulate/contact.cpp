@@ -55,14 +55,14 @@ double add_point_force(const ChainModel&, ChainData& data, const DistanceGrid& g
     n_out = r / rn;
     delta = rn - params.introducer_radius_m;
   } else if (wall) {
-    const Vec3 p_mm = p_world * 1000.0;
+    const MovingWall::Located at = wall->wall->locate(wall->state, p_world * 1000.0);
     if (params.broad_phase && params.interpolation == GridInterpolation::CatmullRom) {
       ++s.grid_samples;
-      const double d = wall->wall->broad_distance_mm(wall->state, p_mm) + params.broad_phase_margin_mm;
+      const double d = wall->wall->broad_distance_at_mm(at) + params.broad_phase_margin_mm;
       if (d < 0.0) return -1e-3 * d;
     }
     ++s.grid_samples;
-    const MovingWall::Sample g = wall->wall->sample(wall->state, p_mm, params.interpolation);
+    const MovingWall::Sample g = wall->wall->sample_at(wall->state, at, params.interpolation);
     if (!(g.distance_mm > 0.0)) return -0.5e-3 * g.distance_mm;
     const double norm = g.gradient.norm();
     if (!(norm > 1e-12)) return 0.0;

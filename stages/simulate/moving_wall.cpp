@@ -64,10 +64,22 @@ MovingWall::MovingWall(const DuctMotion& motion, const DistanceGrid& imaged, con
     const PulsationMotion& p = *motion.pulsation;
     for (const CentrelineBranch& b : centreline.branches)
       for (const CentrelinePoint& q : b.points) radius_max_mm_ = std::max(radius_max_mm_, q.radius_mm);
-    broad_extra_mm_ = p.fraction * radius_max_mm_;
     max_speed_mm_s_ += p.fraction * 2.0 * std::numbers::pi / p.period_s * radius_max_mm_;
     const double h = imaged.geometry.spacing_mm.maxCoeff();
-    radius_ = local_radius_grid(imaged, centreline, broad_extra_mm_ + kRadiusBandMm + 2.0 * h, radius_max_mm_);
+    radius_ = local_radius_grid(imaged, centreline, p.fraction * radius_max_mm_ + kRadiusBandMm + 2.0 * h,
+                                radius_max_mm_);
+    // The broad phase's bound, voxelwise phi_0 + fraction R (rounded up to single precision): its
+    // trilinear interpolant is trilinear(phi_0) + fraction trilinear(R), at or above the field at
+    // any |s| <= fraction, and tighter than phi_0 + fraction R_max where the duct is narrower than
+    // its widest part.
+    envelope_ = imaged;
+    for (std::size_t v = 0; v < envelope_.distance_mm.size(); ++v) {
+      const double bound = double(imaged.distance_mm[v]) + p.fraction * double(radius_.distance_mm[v]);
+      float f = static_cast<float>(bound);
+      if (double(f) < bound) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+      envelope_.distance_mm[v] = f;
+    }
+    broad_ = &envelope_;
   }
   if (motion.grid_sequence) {
     const GridSequenceMotion& s = *motion.grid_sequence;
@@ -124,15 +136,6 @@ MovingWall::State MovingWall::at(double t) const {
   }
   if (motion_.grid_sequence) s.bracket = motion_.grid_sequence->bracket(t);
   return s;
-}
-
-MovingWall::Sample MovingWall::sample(const State& s, const Eigen::Vector3d& p_mm, GridInterpolation interp) const {
-  const Eigen::Vector3d q = imaged_point(s, p_mm);
-  // Behind the entry plane the field is constant along the axis: its gradient loses that part.
-  const bool extruded = has_entry_ && (p_mm - s.offset_mm - entry_point_mm_).dot(entry_tangent_) < 0.0;
-  Sample out = field_sample(s, q, interp);
-  if (extruded) out.gradient -= out.gradient.dot(entry_tangent_) * entry_tangent_;
-  return out;
 }
 
 MovingWall::Sample MovingWall::field_sample(const State& s, const Eigen::Vector3d& q, GridInterpolation interp) const {

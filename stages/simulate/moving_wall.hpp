@@ -12,7 +12,7 @@
 //               moving along the normal at -dphi/dt / |grad phi|.
 // Broad phase: a time-independent upper bound of the interpolated field (trilinear), taken at q
 // so that the contact's proofs and their cache hold in the breathing duct's own frame; for
-// pulsation phi_0 + fraction * R_max, for a sequence the voxelwise maximum of its frames (the
+// pulsation phi_0 + fraction * R on the voxels (R as above, R_max deep in the lumen), for a sequence the voxelwise maximum of its frames (the
 // trilinear interpolant of a maximum bounds every frame's, and a blend of frames each proved
 // clear is clear).
 #pragma once
@@ -54,22 +54,44 @@ class MovingWall {
     Eigen::Vector3d gradient;         // of the distance, LPS, 1/mm-scaled as DistanceSample's
     Eigen::Vector3d wall_velocity_mm_s;
   };
-  Sample sample(const State& s, const Eigen::Vector3d& p_mm, GridInterpolation interpolation) const;
+  Sample sample(const State& s, const Eigen::Vector3d& p_mm, GridInterpolation interpolation) const {
+    return sample_at(s, locate(s, p_mm), interpolation);
+  }
+  // Where p lies in the imaged duct (imaged_point) and whether behind the entry plane: found once
+  // per point, for its broad-phase bound and its sample (a breathing duct's whole cost per point
+  // is then this subtraction, and the entry plane's test).
+  struct Located {
+    Eigen::Vector3d q;
+    bool extruded;
+  };
+  Located locate(const State& s, const Eigen::Vector3d& p_mm) const {
+    Located at{p_mm - s.offset_mm, false};
+    if (has_entry_) {
+      const double behind = (at.q - entry_point_mm_).dot(entry_tangent_);
+      if (behind < 0.0) {
+        at.q -= behind * entry_tangent_;
+        at.extruded = true;
+      }
+    }
+    return at;
+  }
+  Sample sample_at(const State& s, const Located& at, GridInterpolation interpolation) const {
+    Sample out = field_sample(s, at.q, interpolation);
+    // Behind the entry plane the field is constant along the axis: its gradient loses that part.
+    if (at.extruded) out.gradient -= out.gradient.dot(entry_tangent_) * entry_tangent_;
+    return out;
+  }
+  double broad_distance_at_mm(const Located& at) const {
+    return broad_->distance(at.q, GridInterpolation::Trilinear);
+  }
   // An upper bound of the trilinear field at p at any time, p taken in the duct's displaced frame
   // (p - s.offset_mm).
   double broad_distance_mm(const State& s, const Eigen::Vector3d& p_mm) const {
-    return broad_->distance(imaged_point(s, p_mm), GridInterpolation::Trilinear) + broad_extra_mm_;
+    return broad_distance_at_mm(locate(s, p_mm));
   }
   // Where p (LPS mm) lies in the imaged duct at s: displaced back by the offset, then projected
   // onto the entry plane when behind it.
-  Eigen::Vector3d imaged_point(const State& s, const Eigen::Vector3d& p_mm) const {
-    Eigen::Vector3d q = p_mm - s.offset_mm;
-    if (has_entry_) {
-      const double behind = (q - entry_point_mm_).dot(entry_tangent_);
-      if (behind < 0.0) q -= behind * entry_tangent_;
-    }
-    return q;
-  }
+  Eigen::Vector3d imaged_point(const State& s, const Eigen::Vector3d& p_mm) const { return locate(s, p_mm).q; }
 
   // A bound of the wall's speed at any time (mm/s), for the quiet steps' clearance.
   double max_speed_mm_s() const { return max_speed_mm_s_; }
@@ -89,9 +111,9 @@ class MovingWall {
   const DuctMotion& motion_;
   const DistanceGrid& imaged_;
   DistanceGrid radius_;     // pulsation: R on the imaged grid's voxels (mm)
-  DistanceGrid envelope_;   // sequence: the voxelwise maximum of its frames
+  DistanceGrid envelope_;   // the broad phase's bound: a sequence's voxelwise maximum of its
+                            // frames, a pulsation's phi_0 + fraction R
   const DistanceGrid* broad_ = nullptr;
-  double broad_extra_mm_ = 0.0;
   double radius_max_mm_ = 0.0;
   double max_speed_mm_s_ = 0.0;
   std::vector<double> frame_displacement_mm_;  // sequence, per frame

@@ -134,11 +134,57 @@ TEST(MovingWall, PulsatingTubeIsTheTubeScaledAboutItsAxis) {
       }
     EXPECT_NEAR(wall.displacement_mm(st), std::abs(s) * R, 1e-12);
   }
-  // The broad phase's bound holds at every time: phi + fraction R_max >= phi_t.
+  // The broad phase's bound holds at every time: phi + fraction R >= phi_t.
   for (double t = 0.0; t < 1.0; t += 0.05) {
     const MovingWall::State st = wall.at(t);
     const Eigen::Vector3d p(3.9, 0.2, 0.0);
     EXPECT_GE(wall.broad_distance_mm(st, p) + 1e-9, wall.sample(st, p, GridInterpolation::Trilinear).distance_mm);
+  }
+}
+
+TEST(MovingWall, APulsationsBroadBoundFollowsTheLocalRadius) {
+  // Two tubes in one grid: radius 2 mm about x = -5 and 6 mm about x = +4 (the centreline's
+  // branches give each its radius). The bound is phi + fraction R(q): at or above the field at
+  // every time, and over the narrow tube fraction 2 mm above phi, not fraction R_max = 6 mm.
+  DistanceGrid g;
+  g.geometry.size = {57, 33, 21};
+  g.geometry.spacing_mm = {0.5, 0.5, 0.5};
+  g.geometry.origin_mm = {-14, -8, -5};
+  auto phi = [](const Eigen::Vector3d& p) {
+    return std::min(std::hypot(p.x() + 5.0, p.y()) - 2.0, std::hypot(p.x() - 4.0, p.y()) - 6.0);
+  };
+  for (std::int64_t k = 0; k < 21; ++k)
+    for (std::int64_t j = 0; j < 33; ++j)
+      for (std::int64_t i = 0; i < 57; ++i)
+        g.distance_mm.push_back(static_cast<float>(phi(g.geometry.world_from_index(Eigen::Vector3d(double(i), double(j), double(k))))));
+  Centreline cl;
+  for (const auto& [x, r] : {std::pair{-5.0, 2.0}, std::pair{4.0, 6.0}}) {
+    CentrelineBranch b;
+    for (double z = -5.0; z <= 5.0 + 1e-9; z += 0.5) {
+      CentrelinePoint p;
+      p.position_mm = Eigen::Vector3d(x, 0, z);
+      p.radius_mm = r;
+      p.tangent = Eigen::Vector3d::UnitZ();
+      b.points.push_back(p);
+    }
+    cl.branches.push_back(b);
+  }
+  build_nodes(cl);
+  DuctMotion motion;
+  motion.pulsation = PulsationMotion{0.1, 1.0, 0.0};
+  const MovingWall wall(motion, g, cl);
+  const MovingWall::State any = wall.at(0.0);
+  // On the narrow tube's wall and just outside it (x = -5 + 2.2): the bound is phi + 0.1 * 2
+  // (to the float rounding of the voxels).
+  for (double y : {0.0, 0.3, -0.4}) {
+    const Eigen::Vector3d p(-2.8, y, 0.7);
+    EXPECT_NEAR(wall.broad_distance_mm(any, p) - g.distance(p, GridInterpolation::Trilinear), 0.1 * 2.0, 1e-5) << y;
+  }
+  for (double t = 0.0; t < 1.0; t += 0.05) {
+    const MovingWall::State st = wall.at(t);
+    for (const Eigen::Vector3d& p : {Eigen::Vector3d(-2.8, 0.1, 0.0), Eigen::Vector3d(-7.1, -0.4, 1.0),
+                                     Eigen::Vector3d(9.9, 0.3, -2.0), Eigen::Vector3d(4.2, 5.8, 0.5)})
+      EXPECT_GE(wall.broad_distance_mm(st, p), wall.sample(st, p, GridInterpolation::Trilinear).distance_mm) << t;
   }
 }
 
