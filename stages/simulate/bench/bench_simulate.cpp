@@ -132,6 +132,125 @@ json kernel_profile(const bench::BenchCase& c, const SimulationOptions& so, doub
 
 }  // namespace
 
+// Named, neither inlined nor folded into one another, so that callgrind can count each one's instructions alone
+// (--toggle-collect='endoproto::sim::bench::*_duct_run*' and '*contact_against_*').
+namespace endoproto::sim::bench {
+
+[[gnu::noipa]] RunFigures still_duct_run(const BenchCase& c, const SimulationOptions& so, double duration_s) {
+  return run_once(c, so, duration_s);
+}
+[[gnu::noipa]] RunFigures moving_duct_run(const BenchCase& c, const SimulationOptions& so, double duration_s) {
+  return run_once(c, so, duration_s);
+}
+
+// The chain's states along a run, every `every` steps (fixed steps): kinematics done, ready for
+// the contact's evaluation.
+struct ChainStates {
+  std::vector<ChainData> data;
+  std::vector<double> time_s;
+};
+ChainStates run_states(const BenchCase& c, const SimulationOptions& so, double duration_s, long every) {
+  SimulationOptions o = so;
+  o.quiet_step_s = 0.0;
+  Simulation sim(c.model, o);
+  sim.set_passive();
+  const long total = std::lround(duration_s / o.dt_s);
+  ChainStates st;
+  try {
+    for (long k = 0; k < total;) {
+      const long next = std::min(total, k + every);
+      while (k < next) k += sim.advance(next - k);
+      ChainData d(c.model.chain);
+      forward_kinematics(c.model.chain, d, sim.q(), sim.qd());
+      d.linearise_ext = true;  // as the implicit step evaluates the contact
+      st.data.push_back(std::move(d));
+      st.time_s.push_back(sim.time_s());
+    }
+  } catch (const SimulationError&) {
+  }
+  return st;
+}
+
+struct ContactWork {
+  long long active_points = 0, grid_samples = 0;
+};
+
+// The contact at every state, `reps` times over, by `evaluate(state index, points, summary)`.
+template <class Evaluate>
+ContactWork contact_at_states(const BenchCase& c, ChainStates& st, int reps, Evaluate&& evaluate) {
+  const std::vector<InteractionPoint> pts =
+      make_interaction_points(c.model.chain, c.model.rings_per_link, c.model.points_per_ring);
+  ContactSummary cs;
+  ContactWork w;
+  for (int r = 0; r < reps; ++r)
+    for (std::size_t i = 0; i < st.data.size(); ++i) {
+      for (auto& f : st.data[i].f_ext) f.setZero();
+      evaluate(i, pts, cs);
+      w.active_points += cs.active_points;
+      w.grid_samples += cs.grid_samples;
+    }
+  return w;
+}
+
+// Against the moving wall at the state's time, or against the still grid `still` with its origin
+// at origin_at[i] (standing where the moving wall's field stands then, up to the motion's own
+// terms).
+[[gnu::noipa]] ContactWork contact_against_moving(const BenchCase& c, ChainStates& st, const MovingWall& wall,
+                                                  int reps) {
+  return contact_at_states(c, st, reps, [&](std::size_t i, const auto& pts, ContactSummary& cs) {
+    const WallAtTime at{&wall, wall.at(st.time_s[i])};
+    accumulate_contact_forces(c.model.chain, st.data[i], c.grid, pts, c.model.contact, cs, nullptr, &at);
+  });
+}
+[[gnu::noipa]] ContactWork contact_against_still(const BenchCase& c, ChainStates& st, DistanceGrid& still,
+                                                 const std::vector<Eigen::Vector3d>& origin_at, int reps) {
+  return contact_at_states(c, st, reps, [&](std::size_t i, const auto& pts, ContactSummary& cs) {
+    still.geometry.origin_mm = origin_at[i];
+    accumulate_contact_forces(c.model.chain, st.data[i], still, pts, c.model.contact, cs, nullptr, nullptr);
+  });
+}
+
+}  // namespace endoproto::sim::bench
+
+namespace {
+
+// The contact's cost at equal contact work: the moving run's chain states (every 25 steps)
+// evaluated against the moving wall, and against the still grid displaced by the breathing's
+// offset at the state's time (the same field but for the motion's own terms: a breathing duct's
+// contact finds the same points at the same depths, so the ratio is the motion's own cost; a
+// pulsation's or a sequence's wall also changes shape, and their counts of active points tell how
+// far the work differs). CPU time, the faster of 3 passes of `reps` evaluations each.
+json equal_state_costs(const bench::BenchCase& c, const SimulationOptions& so, const MovingWall& wall,
+                       double duration_s) {
+  bench::ChainStates st = bench::run_states(c, so, duration_s, 25);
+  DistanceGrid still = c.grid;
+  std::vector<Eigen::Vector3d> origin_at;
+  for (double t : st.time_s) origin_at.push_back(c.grid.geometry.origin_mm + wall.at(t).offset_mm);
+  const int reps = 20;
+  double moving_s = 1e300, still_s = 1e300;
+  bench::ContactWork mw, sw;
+  for (int pass = 0; pass < 3; ++pass) {
+    double c0 = cpu_s();
+    mw = bench::contact_against_moving(c, st, wall, reps);
+    moving_s = std::min(moving_s, cpu_s() - c0);
+    c0 = cpu_s();
+    sw = bench::contact_against_still(c, st, still, origin_at, reps);
+    still_s = std::min(still_s, cpu_s() - c0);
+  }
+  const double calls = static_cast<double>(reps) * static_cast<double>(st.data.size());
+  json j;
+  j["states"] = st.data.size();
+  j["moving_us_per_call"] = 1e6 * moving_s / calls;
+  j["still_us_per_call"] = 1e6 * still_s / calls;
+  j["moving_active_points_per_call"] = static_cast<double>(mw.active_points) / calls;
+  j["still_active_points_per_call"] = static_cast<double>(sw.active_points) / calls;
+  j["moving_grid_samples_per_call"] = static_cast<double>(mw.grid_samples) / calls;
+  j["still_grid_samples_per_call"] = static_cast<double>(sw.grid_samples) / calls;
+  return j;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"Step rate of endoproto's chain dynamics, with contact in a duct and free", "endoproto-bench-simulate"};
   std::string design, grid, centreline, frame = "lps", integrator = "rk4";
@@ -181,7 +300,7 @@ int main(int argc, char** argv) {
       o.grid = contact ? &c.grid : nullptr;
       RunFigures best;
       for (int r = 0; r < std::max(1, repeat); ++r) {
-        RunFigures f = run_once(c, o, duration);
+        RunFigures f = contact ? bench::still_duct_run(c, o, duration) : run_once(c, o, duration);
         if (f.wall_s < best.wall_s) best = f;
       }
       out[contact ? "contact" : "free"] = figures_json(best);
@@ -198,10 +317,11 @@ int main(int argc, char** argv) {
       o.wall = &wall;
       RunFigures best;
       for (int r = 0; r < std::max(1, repeat); ++r) {
-        RunFigures f = run_once(c, o, duration);
+        RunFigures f = bench::moving_duct_run(c, o, duration);
         if (f.wall_s < best.wall_s) best = f;
       }
       out["moving"] = figures_json(best);
+      out["equal_states"] = equal_state_costs(c, o, wall, duration);
       out["duct_motion"] = json::parse(duct_motion_json_text(motion));
     }
     SimulationOptions o = so;

@@ -51,6 +51,31 @@ class Scratch {
   fs::path path_;
 };
 
+// A centreline along +z from `start` (LPS mm), a point every mm over 60 mm, radius(i) at the i-th.
+template <class Radius>
+Centreline straight_centreline(const Eigen::Vector3d& start, Radius radius) {
+  Centreline c;
+  CentrelineBranch b;
+  for (int i = 0; i <= 60; ++i) {
+    CentrelinePoint p;
+    p.position_mm = start + Eigen::Vector3d(0, 0, i);
+    p.radius_mm = radius(i);
+    p.arc_mm = i;
+    p.tangent = Eigen::Vector3d::UnitZ();
+    b.points.push_back(p);
+  }
+  b.start_node = 0;
+  b.end_node = 1;
+  c.branches.push_back(b);
+  CentrelineNode s, e;
+  s.kind = NodeKind::Source;
+  s.position_mm = b.points.front().position_mm;
+  e.kind = NodeKind::End;
+  e.position_mm = b.points.back().position_mm;
+  c.nodes = {s, e};
+  return c;
+}
+
 // A straight duct along +z and its centreline, radius tapering from 4 to 6 mm over 60 mm.
 struct Phantom {
   render::testing::Tube duct;
@@ -60,26 +85,7 @@ struct Phantom {
     duct.offset = Eigen::Vector3d(-140.0, 20.0, 10.0);
   }
   Centreline centreline() const {
-    Centreline c;
-    CentrelineBranch b;
-    for (int i = 0; i <= 60; ++i) {
-      CentrelinePoint p;
-      p.position_mm = duct.offset + Eigen::Vector3d(0, 0, i);
-      p.radius_mm = 4.0 + 2.0 * i / 60.0;
-      p.arc_mm = i;
-      p.tangent = Eigen::Vector3d::UnitZ();
-      b.points.push_back(p);
-    }
-    b.start_node = 0;
-    b.end_node = 1;
-    c.branches.push_back(b);
-    CentrelineNode s, e;
-    s.kind = NodeKind::Source;
-    s.position_mm = b.points.front().position_mm;
-    e.kind = NodeKind::End;
-    e.position_mm = b.points.back().position_mm;
-    c.nodes = {s, e};
-    return c;
+    return straight_centreline(duct.offset, [](int i) { return 4.0 + 2.0 * i / 60.0; });
   }
   void write(const Scratch& dir) const {
     write_mesh(dir / "duct.vtp", duct.mesh());
@@ -203,27 +209,8 @@ void write_straight_duct(const Scratch& dir, const std::string& stem, double rad
   duct.length = 60.0;
   duct.offset = Eigen::Vector3d(-140.0, 20.0, 10.0);
   write_mesh(dir / (stem + ".vtp"), duct.mesh());
-  duct.radius = 6.0;  // the centreline's radius: the imaged duct's, as the simulator saw it
-  duct.offset += shift;
-  Centreline c;
-  CentrelineBranch b;
-  for (int i = 0; i <= 60; ++i) {
-    CentrelinePoint p;
-    p.position_mm = duct.offset + Eigen::Vector3d(0, 0, i);
-    p.radius_mm = duct.radius;
-    p.arc_mm = i;
-    p.tangent = Eigen::Vector3d::UnitZ();
-    b.points.push_back(p);
-  }
-  b.start_node = 0;
-  b.end_node = 1;
-  c.branches.push_back(b);
-  CentrelineNode s, e;
-  s.kind = NodeKind::Source;
-  s.position_mm = b.points.front().position_mm;
-  e.kind = NodeKind::End;
-  e.position_mm = b.points.back().position_mm;
-  c.nodes = {s, e};
+  // The centreline's radius is the imaged duct's (6 mm), as the simulator saw it.
+  const Centreline c = straight_centreline(duct.offset + shift, [](int) { return 6.0; });
   write_centreline(dir / (stem + "-cl.vtp"), c);
 }
 
