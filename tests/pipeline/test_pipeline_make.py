@@ -8,8 +8,10 @@ On the sample case s-tube (with a shorter push and GA budget, given on the comma
      depends on them (the optimised design's simulation, the convergence and joint plots, the
      report), and the dry run leaves the parameter stamps untouched;
   4. running it rewrites exactly those artefacts (modification times), and make is again a no-op;
-  5. the case's moving duct (DUCT_MOTION) gave sim/<controller>-moving.{csv,json}, and another
-     specification file makes make -n print exactly the three moving runs and the report.
+  5. the case's moving duct (DUCT_MOTION) gave sim/<controller>-moving.{csv,json} and their
+     renders (pictures/endoscope-<controller>-moving/, snapshots-<controller>-moving.png), and
+     another specification file makes make -n print exactly the three moving runs, their six
+     renders and the report.
 
   test_pipeline_make.py --bin BUILD/bin --work DIR
 The report it leaves in DIR/out/report.html is the fixture of test_report_chromium.py.
@@ -82,7 +84,8 @@ def main():
                  "opt/level2.json", "opt/level3.json", "opt/level3-history.csv", "sim/optimised.csv",
                  "pictures/slices/slices.json", "pictures/joints-follow.png", "pictures/joints-agents.png",
                  "pictures/convergence-1.png", "pictures/convergence-3.png", "report.html",
-                 "sim/passive-moving.csv", "sim/follow-moving.json", "sim/agents-moving.json"]:
+                 "sim/passive-moving.csv", "sim/follow-moving.json", "sim/agents-moving.json",
+                 "pictures/endoscope-follow-moving.txt", "pictures/snapshots-agents-moving.png"]:
         if not os.path.isfile(os.path.join(out, name)):
             failures.append(f"artefact {name} missing after make")
 
@@ -123,11 +126,12 @@ def main():
     if make(args, out, GA_B, "-q", check=False).returncode != 0:
         failures.append("make -q after the rerun: not up to date")
 
-    # 5. Another duct-motion specification (the same motion in another file): the moving runs only.
+    # 5. Another duct-motion specification (the same motion in another file): the moving runs and
+    #    their renders only.
     other_motion = os.path.join(os.path.abspath(args.work), "motion.json")
     shutil.copyfile(os.path.join(TOP, "samples", "motions", "breathing-z-10mm.json"), other_motion)
     dry = commands(make(args, out, GA_B, f"DUCT_MOTION={other_motion}", "-n").stdout)
-    expected = sorted(["endoproto-simulate"] * 3 + ["make-report"])
+    expected = sorted(["endoproto-simulate"] * 3 + ["endoproto-render"] * 6 + ["make-report"])
     if sorted(dry) != expected:
         failures.append(f"make -n with another DUCT_MOTION would run {sorted(dry)}, expected {expected}")
 

@@ -274,3 +274,31 @@ TEST(RenderCli, TheHeadCameraSeesTheDuctAsItMoved) {
   const cv::Mat first = cv::imread(dir / "moving/frame_00001.png"), still = cv::imread(dir / "still0/frame_00000.png");
   EXPECT_GT(cv::norm(first, still, cv::NORM_L1), 1000.0);
 }
+
+TEST(RenderCli, ADuctMotionNeedsARunInAMovingDuct) {
+  const Scratch dir;
+  ChainDesign d;
+  d.links.lengths_mm = {8, 8};
+  write_chain_design(dir / "design.json", d);
+  write_straight_duct(dir, "duct", 6.0, Eigen::Vector3d::Zero());
+  ChainTrajectory still;
+  still.links = 2;
+  const double a[2] = {0, 0}, f[2] = {0, 0};
+  still.append(0.0, 10.0, a, f);
+  write_trajectory_csv(dir / "still.csv", still);
+  std::ofstream(dir / "motion.json") << R"({"format": "endoproto-duct-motion", "version": 1,
+    "breathing": {"axis": [0, 0, 1], "amplitude_mm": 2, "period_s": 1}})";
+  const std::string base = "--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --design " +
+                           (dir / "design.json") + " --duct-motion " + (dir / "motion.json") + " --quiet";
+  // A still run's trajectory: exit 1, one line naming it, no frame.
+  RunResult r = dir.run(base + " --trajectory " + (dir / "still.csv") + " --out " + (dir / "frames"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("still.csv: wall_dx_mm"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "frames"));
+  // A flight along the centreline has no time: a usage error.
+  r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --duct-motion " +
+              (dir / "motion.json") + " --quiet --out " + (dir / "flight"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "flight"));
+}
