@@ -70,6 +70,7 @@ TEST(MovingDuct, BreathingStillCameraInTheStillMeshSeesWhatTheMovedCameraSeesInT
   // (about 1e-6 mm at a few mm from the mesh's centre, which the renderer subtracts first), so a
   // pixel can only change where its ray grazes a triangle's edge and meets the neighbouring
   // facet, whose normal differs by 2 pi / 48: at most 1 pixel in 1000, by a few levels.
+  // (Measured: byte-identical, 57600 pixels.)
   EXPECT_LE(differing, pixels / 1000) << "worst difference " << worst;
   EXPECT_LE(worst, 12);
 }

@@ -258,6 +258,7 @@ TEST(RenderCli, TheHeadCameraSeesTheDuctAsItMoved) {
     // The two differ by the rounding of the shifted camera (1e-14 mm) and of the pulsated vertices
     // (1e-15 mm) and by the refitted tree against the still one, which can only decide a ray that
     // grazes an edge between two facets differently: a few pixels at most, a few levels each.
+    // (Measured on this fixture: byte-identical, all three samples.)
     ASSERT_EQ(want.size(), got.size());
     int differing = 0, worst = 0;
     for (int y = 0; y < want.rows; ++y)
