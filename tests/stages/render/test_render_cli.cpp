@@ -17,6 +17,7 @@
 
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/chain_design.hpp"
+#include "formats/distance_grid_io.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/trajectory_io.hpp"
 #include "render_test_support.hpp"
@@ -302,4 +303,75 @@ TEST(RenderCli, ADuctMotionNeedsARunInAMovingDuct) {
               (dir / "motion.json") + " --quiet --out " + (dir / "flight"));
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_FALSE(fs::exists(dir / "flight"));
+}
+
+TEST(RenderCli, AGridSequenceMovesTheWallOntoItsBlendedField) {
+  const Scratch dir;
+  ChainDesign d;
+  d.links.lengths_mm = {8, 8, 8};
+  write_chain_design(dir / "design.json", d);
+  write_straight_duct(dir, "duct", 6.0, Eigen::Vector3d::Zero());
+  // Two phases of the duct: the tubes of radius 6 and 7 mm about its axis (distance r - R).
+  const Eigen::Vector3d axis(-140.0, 20.0, 10.0);
+  for (const auto& [name, radius] : {std::pair{"a.mha", 6.0}, std::pair{"b.mha", 7.0}}) {
+    DistanceGrid g;
+    g.geometry.size = {73, 73, 73};
+    g.geometry.spacing_mm = {0.25, 0.25, 1.0};
+    g.geometry.origin_mm = axis + Eigen::Vector3d(-9.0, -9.0, -6.0);
+    for (std::int64_t k = 0; k < 73; ++k)
+      for (std::int64_t j = 0; j < 73; ++j)
+        for (std::int64_t i = 0; i < 73; ++i) {
+          const Eigen::Vector3d p = g.geometry.world_from_index(Eigen::Vector3d(double(i), double(j), double(k)));
+          g.distance_mm.push_back(static_cast<float>((p - axis).head<2>().norm() - radius));
+        }
+    write_distance_grid(dir / name, g);
+  }
+  std::ofstream(dir / "motion.json") << R"({"format": "endoproto-duct-motion", "version": 1,
+    "grid_sequence": {"repeat": "clamp", "frames": [{"time_s": 0, "grid": "a.mha"}, {"time_s": 1, "grid": "b.mha"}]}})";
+  // A run whose wall columns are still (a sequence moves the wall through the specification).
+  ChainTrajectory moving;
+  moving.links = 3;
+  const double angles[3] = {0, 5, -3}, f0[3] = {0, 0, 0}, still[3] = {0, 0, 0};
+  moving.append(0.5, 20.0, angles, f0);
+  moving.append_wall(still, 0.0);
+  write_trajectory_csv(dir / "moving.csv", moving);
+  const std::string flags = " --design " + (dir / "design.json") + " --size 96x72 --quiet";
+  RunResult r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --trajectory " +
+                        (dir / "moving.csv") + " --duct-motion " + (dir / "motion.json") + flags + " --out " +
+                        (dir / "moving"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // The truth: at t = 0.5 the blend's zero is the tube of radius 6.5 mm, the prism scaled to it.
+  write_straight_duct(dir, "truth", 6.5, Eigen::Vector3d::Zero());
+  ChainTrajectory one = moving;
+  one.wall_offset_mm.clear();
+  one.wall_radius_scale.clear();
+  write_trajectory_csv(dir / "truth.csv", one);
+  r = dir.run("--mesh " + (dir / "truth.vtp") + " --centreline " + (dir / "truth-cl.vtp") + " --trajectory " +
+              (dir / "truth.csv") + flags + " --out " + (dir / "truth"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const cv::Mat want = cv::imread(dir / "truth/frame_00000.png"), got = cv::imread(dir / "moving/frame_00000.png");
+  ASSERT_FALSE(want.empty());
+  ASSERT_FALSE(got.empty());
+  // The vertices stand on the trilinear blend's zero, within h^2 / (8 r) = 1.2e-3 mm of the
+  // analytic 6.5 mm: the hit distances move by as much, the headlight's shading (about 1 / t^2)
+  // by 2 dt / t, under 0.3 % at t >= 1 mm, a level or two where the display curve is steep near
+  // black. Measured: 77 of 6912 pixels differ, by at most 2 levels.
+  int differing = 0, worst = 0;
+  for (int y = 0; y < want.rows; ++y)
+    for (int x = 0; x < want.cols; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const int dv = std::abs(int(pixel(want, x, y)[c]) - int(pixel(got, x, y)[c]));
+        differing += dv > 0 && c == 0;
+        worst = std::max(worst, dv);
+      }
+  EXPECT_LE(worst, 3);
+  EXPECT_LE(differing, 96 * 72 / 20);
+  // And it is not the imaged duct's frame.
+  const cv::Mat imaged_frame = [&] {
+    r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --trajectory " +
+                (dir / "truth.csv") + flags + " --out " + (dir / "imaged"));
+    return cv::imread(dir / "imaged/frame_00000.png");
+  }();
+  ASSERT_FALSE(imaged_frame.empty());
+  EXPECT_GT(cv::norm(imaged_frame, got, cv::NORM_L1), 1000.0);
 }
