@@ -17,6 +17,7 @@
 
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/chain_design.hpp"
+#include "formats/distance_grid_io.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/trajectory_io.hpp"
 #include "render_test_support.hpp"
@@ -51,6 +52,31 @@ class Scratch {
   fs::path path_;
 };
 
+// A centreline along +z from `start` (LPS mm), a point every mm over 60 mm, radius(i) at the i-th.
+template <class Radius>
+Centreline straight_centreline(const Eigen::Vector3d& start, Radius radius) {
+  Centreline c;
+  CentrelineBranch b;
+  for (int i = 0; i <= 60; ++i) {
+    CentrelinePoint p;
+    p.position_mm = start + Eigen::Vector3d(0, 0, i);
+    p.radius_mm = radius(i);
+    p.arc_mm = i;
+    p.tangent = Eigen::Vector3d::UnitZ();
+    b.points.push_back(p);
+  }
+  b.start_node = 0;
+  b.end_node = 1;
+  c.branches.push_back(b);
+  CentrelineNode s, e;
+  s.kind = NodeKind::Source;
+  s.position_mm = b.points.front().position_mm;
+  e.kind = NodeKind::End;
+  e.position_mm = b.points.back().position_mm;
+  c.nodes = {s, e};
+  return c;
+}
+
 // A straight duct along +z and its centreline, radius tapering from 4 to 6 mm over 60 mm.
 struct Phantom {
   render::testing::Tube duct;
@@ -60,26 +86,7 @@ struct Phantom {
     duct.offset = Eigen::Vector3d(-140.0, 20.0, 10.0);
   }
   Centreline centreline() const {
-    Centreline c;
-    CentrelineBranch b;
-    for (int i = 0; i <= 60; ++i) {
-      CentrelinePoint p;
-      p.position_mm = duct.offset + Eigen::Vector3d(0, 0, i);
-      p.radius_mm = 4.0 + 2.0 * i / 60.0;
-      p.arc_mm = i;
-      p.tangent = Eigen::Vector3d::UnitZ();
-      b.points.push_back(p);
-    }
-    b.start_node = 0;
-    b.end_node = 1;
-    c.branches.push_back(b);
-    CentrelineNode s, e;
-    s.kind = NodeKind::Source;
-    s.position_mm = b.points.front().position_mm;
-    e.kind = NodeKind::End;
-    e.position_mm = b.points.back().position_mm;
-    c.nodes = {s, e};
-    return c;
+    return straight_centreline(duct.offset, [](int i) { return 4.0 + 2.0 * i / 60.0; });
   }
   void write(const Scratch& dir) const {
     write_mesh(dir / "duct.vtp", duct.mesh());
@@ -192,3 +199,179 @@ TEST(RenderCli, RefusesFlagsOfTheOtherView) {
 }
 
 }  // namespace
+
+namespace {
+
+// A straight duct of radius `radius` along +z and its centreline of the same radius, both
+// displaced by `shift` (LPS mm).
+void write_straight_duct(const Scratch& dir, const std::string& stem, double radius, const Eigen::Vector3d& shift) {
+  render::testing::Tube duct;
+  duct.radius = radius;
+  duct.length = 60.0;
+  duct.offset = Eigen::Vector3d(-140.0, 20.0, 10.0);
+  write_mesh(dir / (stem + ".vtp"), duct.mesh());
+  // The centreline's radius is the imaged duct's (6 mm), as the simulator saw it.
+  const Centreline c = straight_centreline(duct.offset + shift, [](int) { return 6.0; });
+  write_centreline(dir / (stem + "-cl.vtp"), c);
+}
+
+}  // namespace
+
+TEST(RenderCli, TheHeadCameraSeesTheDuctAsItMoved) {
+  const Scratch dir;
+  ChainDesign d;
+  d.links.lengths_mm = {8, 8, 8};
+  write_chain_design(dir / "design.json", d);
+  // A run in a breathing, pulsating duct: per sample the duct's offset and radius scale.
+  const std::vector<Eigen::Vector3d> offsets = {{0, 0, 0}, {0.5, -0.25, 1.5}, {-0.75, 0.5, -2.0}};
+  const std::vector<double> scales = {0.0, 0.05, -0.04};
+  const double angles[3][3] = {{0, 0, 0}, {0, 6, 0}, {4, -5, 3}}, f0[3] = {0, 0, 0};
+  ChainTrajectory moving;
+  moving.links = 3;
+  for (std::size_t i = 0; i < 3; ++i) {
+    moving.append(0.5 * double(i), 10.0 + 10.0 * double(i), angles[i], f0);
+    moving.append_wall(offsets[i].data(), scales[i]);
+  }
+  write_trajectory_csv(dir / "moving.csv", moving);
+  write_straight_duct(dir, "duct", 6.0, Eigen::Vector3d::Zero());
+  const std::string flags = " --design " + (dir / "design.json") + " --size 96x72 --quiet";
+  RunResult r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --trajectory " +
+                        (dir / "moving.csv") + flags + " --out " + (dir / "moving"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (std::size_t i = 0; i < 3; ++i) {
+    // The truth: the still camera (the chain placed from the centreline displaced by -o) in the
+    // analytic tube of radius R (1 + s), a still mesh, rendered as any static run.
+    const std::string stem = "still" + std::to_string(i);
+    write_straight_duct(dir, stem, 6.0 * (1.0 + scales[i]), -offsets[i]);
+    ChainTrajectory one;
+    one.links = 3;
+    one.append(0.0, moving.insertion_mm[i], angles[i], f0);
+    write_trajectory_csv(dir / (stem + ".csv"), one);
+    r = dir.run("--mesh " + (dir / (stem + ".vtp")) + " --centreline " + (dir / (stem + "-cl.vtp")) + " --trajectory " +
+                (dir / (stem + ".csv")) + flags + " --out " + (dir / stem));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const cv::Mat want = cv::imread(dir / (stem + "/frame_00000.png"));
+    char name[32];
+    std::snprintf(name, sizeof name, "moving/frame_%05zu.png", i);
+    const cv::Mat got = cv::imread(dir / name);
+    ASSERT_FALSE(want.empty());
+    ASSERT_FALSE(got.empty());
+    // The two differ by the rounding of the shifted camera (1e-14 mm) and of the pulsated vertices
+    // (1e-15 mm) and by the refitted tree against the still one, which can only decide a ray that
+    // grazes an edge between two facets differently: a few pixels at most, a few levels each.
+    // (Measured on this fixture: byte-identical, all three samples.)
+    ASSERT_EQ(want.size(), got.size());
+    int differing = 0, worst = 0;
+    for (int y = 0; y < want.rows; ++y)
+      for (int x = 0; x < want.cols; ++x) {
+        int d = 0;
+        for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(pixel(want, x, y)[c]) - int(pixel(got, x, y)[c])));
+        differing += d > 0;
+        worst = std::max(worst, d);
+      }
+    EXPECT_LE(differing, 96 * 72 / 200) << "sample " << i;
+    EXPECT_LE(worst, 16) << "sample " << i;
+  }
+  // The still run's frames are not those of the moving one (the test can fail).
+  const cv::Mat first = cv::imread(dir / "moving/frame_00001.png"), still = cv::imread(dir / "still0/frame_00000.png");
+  EXPECT_GT(cv::norm(first, still, cv::NORM_L1), 1000.0);
+}
+
+TEST(RenderCli, ADuctMotionNeedsARunInAMovingDuct) {
+  const Scratch dir;
+  ChainDesign d;
+  d.links.lengths_mm = {8, 8};
+  write_chain_design(dir / "design.json", d);
+  write_straight_duct(dir, "duct", 6.0, Eigen::Vector3d::Zero());
+  ChainTrajectory still;
+  still.links = 2;
+  const double a[2] = {0, 0}, f[2] = {0, 0};
+  still.append(0.0, 10.0, a, f);
+  write_trajectory_csv(dir / "still.csv", still);
+  std::ofstream(dir / "motion.json") << R"({"format": "endoproto-duct-motion", "version": 1,
+    "breathing": {"axis": [0, 0, 1], "amplitude_mm": 2, "period_s": 1}})";
+  const std::string base = "--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --design " +
+                           (dir / "design.json") + " --duct-motion " + (dir / "motion.json") + " --quiet";
+  // A still run's trajectory: exit 1, one line naming it, no frame.
+  RunResult r = dir.run(base + " --trajectory " + (dir / "still.csv") + " --out " + (dir / "frames"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("still.csv: wall_dx_mm"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "frames"));
+  // A flight along the centreline has no time: a usage error.
+  r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --duct-motion " +
+              (dir / "motion.json") + " --quiet --out " + (dir / "flight"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "flight"));
+}
+
+TEST(RenderCli, AGridSequenceMovesTheWallOntoItsBlendedField) {
+  const Scratch dir;
+  ChainDesign d;
+  d.links.lengths_mm = {8, 8, 8};
+  write_chain_design(dir / "design.json", d);
+  write_straight_duct(dir, "duct", 6.0, Eigen::Vector3d::Zero());
+  // Two phases of the duct: the tubes of radius 6 and 7 mm about its axis (distance r - R).
+  const Eigen::Vector3d axis(-140.0, 20.0, 10.0);
+  for (const auto& [name, radius] : {std::pair{"a.mha", 6.0}, std::pair{"b.mha", 7.0}}) {
+    DistanceGrid g;
+    g.geometry.size = {73, 73, 73};
+    g.geometry.spacing_mm = {0.25, 0.25, 1.0};
+    g.geometry.origin_mm = axis + Eigen::Vector3d(-9.0, -9.0, -6.0);
+    for (std::int64_t k = 0; k < 73; ++k)
+      for (std::int64_t j = 0; j < 73; ++j)
+        for (std::int64_t i = 0; i < 73; ++i) {
+          const Eigen::Vector3d p = g.geometry.world_from_index(Eigen::Vector3d(double(i), double(j), double(k)));
+          g.distance_mm.push_back(static_cast<float>((p - axis).head<2>().norm() - radius));
+        }
+    write_distance_grid(dir / name, g);
+  }
+  std::ofstream(dir / "motion.json") << R"({"format": "endoproto-duct-motion", "version": 1,
+    "grid_sequence": {"repeat": "clamp", "frames": [{"time_s": 0, "grid": "a.mha"}, {"time_s": 1, "grid": "b.mha"}]}})";
+  // A run whose wall columns are still (a sequence moves the wall through the specification).
+  ChainTrajectory moving;
+  moving.links = 3;
+  const double angles[3] = {0, 5, -3}, f0[3] = {0, 0, 0}, still[3] = {0, 0, 0};
+  moving.append(0.5, 20.0, angles, f0);
+  moving.append_wall(still, 0.0);
+  write_trajectory_csv(dir / "moving.csv", moving);
+  const std::string flags = " --design " + (dir / "design.json") + " --size 96x72 --quiet";
+  RunResult r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --trajectory " +
+                        (dir / "moving.csv") + " --duct-motion " + (dir / "motion.json") + flags + " --out " +
+                        (dir / "moving"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // The truth: at t = 0.5 the blend's zero is the tube of radius 6.5 mm, the prism scaled to it.
+  write_straight_duct(dir, "truth", 6.5, Eigen::Vector3d::Zero());
+  ChainTrajectory one = moving;
+  one.wall_offset_mm.clear();
+  one.wall_radius_scale.clear();
+  write_trajectory_csv(dir / "truth.csv", one);
+  r = dir.run("--mesh " + (dir / "truth.vtp") + " --centreline " + (dir / "truth-cl.vtp") + " --trajectory " +
+              (dir / "truth.csv") + flags + " --out " + (dir / "truth"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const cv::Mat want = cv::imread(dir / "truth/frame_00000.png"), got = cv::imread(dir / "moving/frame_00000.png");
+  ASSERT_FALSE(want.empty());
+  ASSERT_FALSE(got.empty());
+  // The vertices stand on the trilinear blend's zero, within h^2 / (8 r) = 1.2e-3 mm of the
+  // analytic 6.5 mm: the hit distances move by as much, the headlight's shading (about 1 / t^2)
+  // by 2 dt / t, under 0.3 % at t >= 1 mm, a level or two where the display curve is steep near
+  // black. Measured: 77 of 6912 pixels differ, by at most 2 levels.
+  int differing = 0, worst = 0;
+  for (int y = 0; y < want.rows; ++y)
+    for (int x = 0; x < want.cols; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const int dv = std::abs(int(pixel(want, x, y)[c]) - int(pixel(got, x, y)[c]));
+        differing += dv > 0 && c == 0;
+        worst = std::max(worst, dv);
+      }
+  EXPECT_LE(worst, 3);
+  EXPECT_LE(differing, 96 * 72 / 20);
+  // And it is not the imaged duct's frame.
+  const cv::Mat imaged_frame = [&] {
+    r = dir.run("--mesh " + (dir / "duct.vtp") + " --centreline " + (dir / "duct-cl.vtp") + " --trajectory " +
+                (dir / "truth.csv") + flags + " --out " + (dir / "imaged"));
+    return cv::imread(dir / "imaged/frame_00000.png");
+  }();
+  ASSERT_FALSE(imaged_frame.empty());
+  EXPECT_GT(cv::norm(imaged_frame, got, cv::NORM_L1), 1000.0);
+}
