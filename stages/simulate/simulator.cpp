@@ -103,6 +103,14 @@ void Simulation::set_passive() {
   integral_.setZero();
 }
 
+void Simulation::set_insertion_speed(double speed_m_s) {
+  double a = 0.0;
+  v_from_ = speed_command(time_, &a);
+  v_to_ = speed_m_s;
+  t_from_ = time_;
+  stalled_ = false;
+}
+
 void Simulation::set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
   rates_known_ = 0;
   y_.head(nb_) = q;

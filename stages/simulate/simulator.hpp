@@ -152,6 +152,10 @@ class Simulation {
   // servo integral restarts from zero (left to its springs, as under set_passive). N + 1 entries.
   void set_joint_orders(const Eigen::VectorXd& orders_rad, const std::vector<char>& engaged);
   void set_passive();  // no heating power at all
+  // BaseDrive::Speed: a new commanded speed (m/s), ramped from the current speed command over
+  // insertion_ramp_s from now, as at the start; clears a stall (the stall time is kept). At time 0
+  // on a new simulation it is the same as options.insertion_speed_m_s.
+  void set_insertion_speed(double speed_m_s);
   // Replaces q and qd (sizes N + 1), e.g. for an initial pose.
   void set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd);
 

@@ -1,0 +1,100 @@
+#include "stages/navigate/recorder.hpp"
+
+#include <system_error>
+
+#include "formats/error.hpp"
+#include "formats/file_io.hpp"
+#include "formats/trajectory_io.hpp"
+#include "formats/trajectory_vtp.hpp"
+#include "stages/simulate/trajectory_geometry.hpp"
+
+namespace endoproto::nav {
+
+namespace fs = std::filesystem;
+
+void write_session_trajectory(const fs::path& out, const Session& session) {
+  const ChainTrajectory& t = session.trajectory();
+  if (file_extension(out) == ".vtp") write_trajectory_vtp(out, t, sim::trajectory_joint_points_mm(session.model(), t));
+  else if (file_extension(out) == ".csv") write_trajectory_csv(out, t);
+  else fail(out.string(), "--out", "the trajectory is written as .csv or .vtp");
+}
+
+static fs::path absolute_path(const fs::path& p) {
+  if (p.empty()) return p;
+  std::error_code ec;
+  const fs::path a = fs::absolute(p, ec);
+  return ec ? p : a.lexically_normal();
+}
+
+Recorder::Recorder(const fs::path& dir, const NavigationSettings& settings, Session& session, double rewrite_period_s)
+    : dir_(dir), session_(&session), rewrite_period_s_(rewrite_period_s) {
+  std::error_code ec;
+  fs::create_directory(dir_, ec);
+  if (ec || !fs::is_directory(dir_)) fail(dir_.string(), "--record", "cannot create the folder: " + ec.message());
+  const fs::path log_path = dir_ / "commands.jsonl";
+  if (fs::exists(log_path)) fail(log_path.string(), "--record", "already holds a recorded session");
+  NavigationSettings s = settings;
+  s.grid = absolute_path(s.grid);
+  s.centreline = absolute_path(s.centreline);
+  s.design_path = absolute_path(s.design_path);
+  if (s.duct_motion) s.duct_motion = absolute_path(*s.duct_motion);
+  s.design = session.design();
+  s.options = session.options();
+  s.target_mm = session.inputs().target_mm;
+  s.target_radius_mm = session.inputs().target_radius_mm;
+  write_file_atomic(dir_ / "design.json", to_json_text(s.design));
+  log_.open(log_path, std::ios::out | std::ios::trunc | std::ios::binary);
+  if (!log_) fail(log_path.string(), "--record", "cannot be written");
+  append_line(navigation_settings_line(s));
+  last_write_ = std::chrono::steady_clock::now();
+  session.set_observer(this);
+}
+
+Recorder::~Recorder() {
+  try {
+    finish();
+  } catch (...) {
+    // A destructor must not throw; finish() reports its errors to the callers that call it.
+  }
+  if (session_) session_->set_observer(nullptr);
+}
+
+void Recorder::append_line(const std::string& line) {
+  log_ << line << '\n';
+  log_.flush();
+  if (!log_) fail((dir_ / "commands.jsonl").string(), "--record", "write failed");
+}
+
+void Recorder::on_command(const Session& session, const LoggedCommand& command) {
+  if (finished_) return;
+  append_line(navigation_command_line(command));
+  if (command.command.kind == Command::Kind::Reset) {
+    // The session still holds the segment the reset ends.
+    ++segments_;
+    const std::string stem = "trajectory-" + std::to_string(segments_);
+    write_session_trajectory(dir_ / (stem + ".csv"), session);
+    write_session_trajectory(dir_ / (stem + ".vtp"), session);
+  }
+}
+
+void Recorder::on_advanced(const Session& /*session*/) {
+  if (finished_) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (std::chrono::duration<double>(now - last_write_).count() >= rewrite_period_s_) write_trajectory();
+}
+
+void Recorder::write_trajectory() {
+  write_session_trajectory(dir_ / "trajectory.csv", *session_);
+  write_session_trajectory(dir_ / "trajectory.vtp", *session_);
+  last_write_ = std::chrono::steady_clock::now();
+}
+
+void Recorder::finish() {
+  if (finished_) return;
+  finished_ = true;
+  append_line(navigation_end_line(session_->step(), session_->time_s()));
+  log_.close();
+  write_trajectory();
+}
+
+}  // namespace endoproto::nav
