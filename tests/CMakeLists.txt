@@ -62,6 +62,15 @@ foreach(dir ${ENDOPROTO_STAGE_TEST_DIRS})
   endif()
 endforeach()
 
+# The navigation session's core (stages/navigate, library endoproto_navigate_core): its tests
+# make their ducts with the phantom library.
+if(TARGET endoproto_navigate_core AND TARGET endoproto_phantom)
+  file(GLOB ENDOPROTO_NAVIGATE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/navigate/test_*.cpp)
+  foreach(t ${ENDOPROTO_NAVIGATE_TESTS})
+    endoproto_gtest(${t} endoproto_navigate_core endoproto_phantom endoproto_formats)
+  endforeach()
+endif()
+
 # The programs' operator new, tested in a program of its own.
 if(TARGET test_large_pages)
   target_link_libraries(test_large_pages PRIVATE endoproto_large_pages)
