@@ -69,6 +69,15 @@ if(TARGET endoproto_navigate_core AND TARGET endoproto_phantom)
   foreach(t ${ENDOPROTO_NAVIGATE_TESTS})
     endoproto_gtest(${t} endoproto_navigate_core endoproto_phantom endoproto_formats)
   endforeach()
+  # The replay test runs endoproto-simulate --replay and the recorded trajectory through
+  # endoproto-render.
+  if(TARGET test_replay)
+    foreach(program endoproto-simulate endoproto-render)
+      if(TARGET ${program})
+        add_dependencies(test_replay ${program})
+      endif()
+    endforeach()
+  endif()
 endif()
 
 # The programs' operator new, tested in a program of its own.

@@ -1,6 +1,11 @@
 #include "stages/navigate/replay.hpp"
 
+#include "formats/centreline_io/centreline_io.hpp"
+#include "formats/distance_grid_io.hpp"
 #include "formats/error.hpp"
+#include "formats/file_io.hpp"
+#include "formats/frame.hpp"
+#include "stages/navigate/recorder.hpp"
 
 namespace endoproto::nav {
 
@@ -36,6 +41,28 @@ SessionInputs replay_inputs(const NavigationLog& log, const DistanceGrid& grid, 
   in.target_radius_mm = log.settings.target_radius_mm;
   in.where = log.settings.centreline.string();
   return in;
+}
+
+ReplaySummary replay_log_file(const std::filesystem::path& log_path, const ReplayFiles& files,
+                              const std::filesystem::path& out) {
+  const std::string ext = file_extension(out);
+  if (ext != ".csv" && ext != ".vtp") fail(out.string(), "--out", "the trajectory is written as .csv or .vtp");
+  const NavigationLog log = read_navigation_log(log_path);
+  const NavigationSettings& s = log.settings;
+  const DistanceGrid grid = read_distance_grid(files.grid ? *files.grid : s.grid);
+  CentrelineReadOptions co;
+  co.file_frame = *parse_frame(files.centreline_frame ? *files.centreline_frame : s.centreline_frame);
+  const std::filesystem::path centreline_path = files.centreline ? *files.centreline : s.centreline;
+  const Centreline centreline = read_centreline(centreline_path, co);
+  std::optional<DuctMotion> motion;
+  const std::optional<std::filesystem::path> motion_path = files.duct_motion ? files.duct_motion : s.duct_motion;
+  if (motion_path) motion = read_duct_motion(*motion_path);
+  SessionInputs in = replay_inputs(log, grid, centreline, motion ? &*motion : nullptr);
+  in.where = centreline_path.string();
+  Session session(in, s.options);
+  replay_commands(session, log, log_path.string());
+  write_session_trajectory(out, session);
+  return ReplaySummary{session.step(), session.time_s(), log.commands.size(), session.error()};
 }
 
 }  // namespace endoproto::nav

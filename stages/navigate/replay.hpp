@@ -4,7 +4,9 @@
 // recorded last segment's, byte for byte once written (the steps are fixed and deterministic).
 #pragma once
 
-#include <memory>
+#include <filesystem>
+#include <optional>
+#include <string>
 
 #include "formats/navigation_log.hpp"
 #include "stages/navigate/session.hpp"
@@ -19,5 +21,21 @@ void replay_commands(Session& session, const NavigationLog& log, std::string_vie
 // motion, which must outlive the result.
 SessionInputs replay_inputs(const NavigationLog& log, const DistanceGrid& grid, const Centreline& centreline,
                             const DuctMotion* motion);
+
+// endoproto-simulate --replay: the inputs named by the log's settings line unless given here.
+struct ReplayFiles {
+  std::optional<std::filesystem::path> grid, centreline, duct_motion;
+  std::optional<std::string> centreline_frame;  // "lps" or "ras"
+};
+struct ReplaySummary {
+  long steps = 0;        // of the last segment
+  double time_s = 0.0;   // its simulated time
+  std::size_t commands = 0;
+  std::string error;     // the session's divergence, if it diverged as recorded
+};
+// Reads the log and the inputs, replays, and writes the last segment's trajectory to `out`
+// (.csv or .vtp) as the recorder writes it. FormatError naming the file at fault.
+ReplaySummary replay_log_file(const std::filesystem::path& log_path, const ReplayFiles& files,
+                              const std::filesystem::path& out);
 
 }  // namespace endoproto::nav

@@ -23,6 +23,12 @@ endoproto_solver_lto_objects(endoproto_simulate)
 add_executable(endoproto-simulate main.cpp snapshots.cpp)
 target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json
                       opencv_core opencv_imgproc)
+# --replay runs a recorded navigation session (stages/navigate).
+if(TARGET endoproto_navigate_core)
+  target_link_libraries(endoproto-simulate PRIVATE endoproto_navigate_core)
+else()
+  message(FATAL_ERROR "endoproto-simulate needs the navigate stage (ENDOPROTO_STAGES: add navigate)")
+endif()
 endoproto_solver_lto_program(endoproto-simulate)
 
 # The CLI test runs the executable: build it first. Deferred to the end of the configuration,

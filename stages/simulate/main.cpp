@@ -21,6 +21,7 @@
 #include "stages/common/cli_main.hpp"
 #include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
+#include "stages/navigate/replay.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "stages/simulate/moving_wall.hpp"
 #include "stages/simulate/snapshots.hpp"
@@ -94,7 +95,8 @@ int main(int argc, char** argv) {
   app.add_option("--centreline-frame", centreline_frame,
                  "Frame of a centreline file that records none (VMTK writes RAS)")
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))->capture_default_str();
-  app.add_option("--design", design_path, "Chain design (endoproto-chain-design JSON)")->required();
+  auto* design_opt = app.add_option("--design", design_path,
+                                    "Chain design (endoproto-chain-design JSON); required unless --replay");
   app.add_option("--controller", controller, "passive | follow | agents")
       ->check(CLI::IsMember({"passive", "follow", "agents"}))->capture_default_str();
   app.add_option("--duration", duration, "Simulated time, s (default: 10, or 3 with --step-order)");
@@ -144,6 +146,18 @@ int main(int argc, char** argv) {
   auto* step_opt = app.add_option("--step-order", step_order, "Figure 4 experiment: order every joint DEG at t = 0");
   step_opt->excludes("--grid")->excludes("--centreline")->excludes("--gravity")->excludes("--insertion-force")
       ->excludes(target_opt)->excludes(motion_opt);
+  std::string replay_path;
+  auto* replay_opt = app.add_option(
+      "--replay", replay_path,
+      "Replay a recorded navigation session (its commands.jsonl, endoproto-navigate --record): runs the logged "
+      "commands at their steps and writes the trajectory of its last segment (since its last reset) to --out, "
+      "byte for byte the recorded trajectory.csv or .vtp. The grid, centreline (and its frame), duct motion, "
+      "design, target and session options come from the log's first line; --grid, --centreline, "
+      "--centreline-frame and --duct-motion replace the log's paths (a moved case folder)");
+  replay_opt->excludes(design_opt)->excludes(step_opt)->excludes("--controller")->excludes("--duration")
+      ->excludes(speed_opt)->excludes("--insertion-force")->excludes("--gravity")->excludes(depth_opt)
+      ->excludes(target_opt)->excludes("--dt")->excludes("--integrator")->excludes("--quiet-step")
+      ->excludes("--sample-period")->excludes("--report")->excludes("--frames");
   endoproto::cli::CommonFlags common;
   endoproto::cli::add_common_flags(app, common);
 
@@ -167,6 +181,16 @@ int main(int argc, char** argv) {
     if (!(dt >= 0.0) || !std::isfinite(dt)) throw endoproto::cli::UsageError("--dt: must be a finite positive step");
     if (quiet_step && (!(*quiet_step >= 0.0) || !std::isfinite(*quiet_step) || *quiet_step > 1.0))
       throw endoproto::cli::UsageError("--quiet-step: must be a finite step between 0 and 1 s");
+    if (replay_opt->count()) {
+      nav::ReplayFiles files;
+      if (!grid_path.empty()) files.grid = grid_path;
+      if (!centreline_path.empty()) files.centreline = centreline_path;
+      if (!duct_motion_path.empty()) files.duct_motion = duct_motion_path;
+      if (app.get_option("--centreline-frame")->count()) files.centreline_frame = centreline_frame;
+      nav::replay_log_file(replay_path, files, out_path);
+      return 0;
+    }
+    if (design_path.empty()) throw endoproto::cli::UsageError("--design: required unless --replay is given");
     const std::optional<std::filesystem::path> report =
         report_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(report_path);
     const ChainDesign design = read_chain_design(design_path);
