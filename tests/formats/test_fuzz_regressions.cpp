@@ -114,14 +114,18 @@ TEST(FuzzRegressions, EveryRecordedOutcomeHasItsInput) {
   }
 }
 
-// Every target has a harness source, and every harness source a target: a reader added to the
-// list without a harness (or the reverse) is caught here.
+// Every target has a harness source, and every harness source a target (or is a message
+// parser's): a reader added to the list without a harness (or the reverse) is caught here.
 TEST(FuzzRegressions, EveryTargetHasItsHarness) {
   std::set<std::string> harnesses;
   for (const fs::path& f : files_in(kFuzzDir))
     if (f.filename().string().rfind("fuzz_", 0) == 0 && f.extension() == ".cpp")
       harnesses.insert(f.stem().string().substr(5));
-  const std::set<std::string> targets(fuzz::target_names().begin(), fuzz::target_names().end());
+  std::set<std::string> targets(fuzz::target_names().begin(), fuzz::target_names().end());
+  for (const std::string& n : fuzz::message_harness_names()) {
+    EXPECT_TRUE(fs::is_directory(kFuzzDir / "corpus" / n)) << n << ": no seed corpus";
+    targets.insert(n);
+  }
   EXPECT_EQ(harnesses, targets);
 }
 

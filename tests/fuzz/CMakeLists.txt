@@ -13,6 +13,12 @@ foreach(src ${ENDOPROTO_FUZZ_HARNESSES})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
   list(APPEND ENDOPROTO_FUZZ_TARGETS ${name})
 endforeach()
+# The navigation session's message parser is a stage's (stages/navigate), but needs formats/ alone:
+# its two sources are built into the harness, since the fuzz build configures no stage.
+if(TARGET fuzz_client_message)
+  target_sources(fuzz_client_message PRIVATE ${PROJECT_SOURCE_DIR}/stages/navigate/messages.cpp
+                                             ${PROJECT_SOURCE_DIR}/stages/navigate/command.cpp)
+endif()
 add_custom_target(fuzz_harnesses DEPENDS ${ENDOPROTO_FUZZ_TARGETS})
 
 # Writes the seed corpus (tests/fuzz/corpus/) with the project's own writers, GDCM and OpenCV;

@@ -58,6 +58,14 @@ inline const std::vector<std::string>& target_names() {
   return names;
 }
 
+// Harnesses over a parser that reads no file, each with its own contract header and its seeds
+// checked by its area's tests: client_message (the navigation session's client messages,
+// tests/fuzz/client_message_contract.hpp, tests/navigate/test_messages.cpp).
+inline const std::vector<std::string>& message_harness_names() {
+  static const std::vector<std::string> names = {"client_message"};
+  return names;
+}
+
 // One scratch folder per process, on tmpfs when there is one: the harness writes each input to
 // a file there, because the readers read files (and the slice and DICOM readers read folders).
 class Scratch {

@@ -3,9 +3,13 @@
 // error is one line naming the field.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "stages/navigate/messages.hpp"
+#include "tests/fuzz/client_message_contract.hpp"
 
 using namespace endoproto;
 using namespace endoproto::nav;
@@ -115,4 +119,28 @@ TEST(Messages, SizeAndNestingAreBounded) {
   deep += std::string(100, '[') + std::string(100, ']') + "}";
   ASSERT_LE(deep.size(), kMaxMessageBytes);
   refused(deep, "nesting");
+}
+
+// The fuzz harness's contract (tests/fuzz/client_message_contract.hpp) over its seed corpus and
+// over a deterministic sweep of truncations and byte flips of every seed.
+TEST(Messages, FuzzContractHoldsOnTheSeedCorpus) {
+  namespace fs = std::filesystem;
+  const fs::path corpus = fs::path(ENDOPROTO_SOURCE_DIR) / "tests/fuzz/corpus/client_message";
+  int seeds = 0, accepted = 0;
+  for (const auto& e : fs::directory_iterator(corpus)) {
+    std::ifstream in(e.path(), std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ++seeds;
+    accepted += parse_client_message(bytes, SessionLimits{fuzz::kClientMessageMaxSpeed}).command.has_value();
+    for (std::size_t cut = 0; cut <= bytes.size(); ++cut)
+      ASSERT_NO_THROW(fuzz::check_client_message(bytes.substr(0, cut))) << e.path() << " cut " << cut;
+    for (std::size_t i = 0; i < bytes.size(); ++i)
+      for (const char c : {'\0', '"', '9', '-', '.', 'e', '}', '\xff'}) {
+        std::string m = bytes;
+        m[i] = c;
+        ASSERT_NO_THROW(fuzz::check_client_message(m)) << e.path() << " byte " << i;
+      }
+  }
+  EXPECT_GE(seeds, 10);
+  EXPECT_EQ(accepted, seeds - 1);  // every seed but the array is a valid message
 }
