@@ -21,7 +21,8 @@
 //            every 0.5 mm of insertion, so that the path's arc is the insertion at which the tip
 //            was there, and follow_orders runs on it; pulling back drops the path beyond the
 //            insertion, so pushing again traces a new one. Switching to Manual starts the head's
-//            orders from the joints' angles.
+//            orders from the joints' angles. A Bend is kept under the other controllers and
+//            steers once Manual is chosen.
 // - Pause: advance does nothing until Resume (time stands still). Reset: back to the initial
 //   state at time 0, step 0, standing, controller Passive, not paused, error cleared; the
 //   trajectory restarts (an observer sees the Reset before it takes effect, with the ended

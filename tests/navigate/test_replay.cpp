@@ -209,6 +209,15 @@ TEST(Replay, BadLogsAndFlagsAreRefused) {
   std::string text = read_all(rec / "commands.jsonl");
   const fs::path bad = dir / "bad.jsonl";
   {
+    // A record cut short (the server gone before its end line) replays to its last command's
+    // step: here the pause at step 200, where the session stood when closed.
+    const std::size_t end = text.rfind("{\"end_step\"");
+    ASSERT_NE(end, std::string::npos);
+    std::ofstream(dir / "cut.jsonl", std::ios::binary) << text.substr(0, end);
+    replay_log_file(dir / "cut.jsonl", {}, dir / "cut.csv");
+    EXPECT_TRUE(read_all(dir / "cut.csv") == read_all(rec / "trajectory.csv"));
+  }
+  {
     // The pause moved earlier: the replayed session stands paused short of the end line.
     std::string t = text;
     t.replace(t.find("\"step\":200"), 10, "\"step\":150");

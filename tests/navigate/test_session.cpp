@@ -272,21 +272,24 @@ TEST(Session, PauseResumeAndReset) {
   EXPECT_EQ(s.log()[4].step, 0);
 }
 
-// Steps per second of a session on the S-tube case's duct with contact (passive push at 8 mm/s
-// for 4 s: the chain loads the wall in the first bend). Printed; the bound asked is 10 times
-// real time, the simulator's duct runs do over 100 times.
+// Steps per second of a session on the S-tube case's duct with contact (8 mm/s for 4 s: the
+// chain loads the wall in the first bend), passive and with the agents. Printed; the bound
+// asked here is 10 times real time (the simulator's duct runs do over 100 times).
 TEST(Session, RunsFasterThanRealTimeWithContact) {
   const Duct& duct = ducts::s_tube();
-  Session s(inputs_for(duct, ducts::short_design()), SessionOptions{});
-  s.apply(push(8.0));
-  const auto t0 = std::chrono::steady_clock::now();
-  s.advance_to(4.0);
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_TRUE(s.error().empty()) << s.error();
-  double max_force = 0.0;
-  for (double f : s.trajectory().contact_force_N) max_force = std::max(max_force, f);
-  std::printf("[rate] %ld steps in %.3f s: %.0f steps/s, %.1f x real time; max link force %.4f N\n", s.step(),
-              wall_s, s.step() / wall_s, s.time_s() / wall_s, max_force);
-  EXPECT_GT(max_force, 0.0);
-  EXPECT_GT(s.time_s() / wall_s, 10.0);
+  for (NavController n : {NavController::Passive, NavController::Agents}) {
+    Session s(inputs_for(duct, ducts::short_design()), SessionOptions{});
+    s.apply(controller(n));
+    s.apply(push(8.0));
+    const auto t0 = std::chrono::steady_clock::now();
+    s.advance_to(4.0);
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_TRUE(s.error().empty()) << s.error();
+    double max_force = 0.0;
+    for (double f : s.trajectory().contact_force_N) max_force = std::max(max_force, f);
+    std::printf("[rate %s] %ld steps in %.3f s: %.0f steps/s, %.1f x real time; max link force %.4f N\n",
+                controller_name(n), s.step(), wall_s, s.step() / wall_s, s.time_s() / wall_s, max_force);
+    EXPECT_GT(max_force, 0.0);
+    EXPECT_GT(s.time_s() / wall_s, 10.0);
+  }
 }
