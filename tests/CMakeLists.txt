@@ -69,6 +69,10 @@ if(TARGET endoproto_navigate_core AND TARGET endoproto_phantom)
   foreach(t ${ENDOPROTO_NAVIGATE_TESTS})
     endoproto_gtest(${t} endoproto_navigate_core endoproto_phantom endoproto_formats)
   endforeach()
+  # The session's poses are checked against the renderer's head camera kinematics.
+  if(TARGET test_session AND TARGET endoproto_render)
+    target_link_libraries(test_session PRIVATE endoproto_render)
+  endif()
   # The replay test runs endoproto-simulate --replay and the recorded trajectory through
   # endoproto-render.
   if(TARGET test_replay)

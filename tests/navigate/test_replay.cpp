@@ -6,10 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <filesystem>
 #include <string>
 
 #include "formats/centreline_io/centreline_io.hpp"
+#include "formats/duct_motion.hpp"
 #include "formats/distance_grid_io.hpp"
 #include "formats/error.hpp"
 #include "formats/mesh_io/mesh_io.hpp"
@@ -278,4 +280,34 @@ TEST(Replay, RecordedTrajectoryEntersThePipelineRenders) {
   r = endoproto::testing::run_program("endoproto-render", common + " --view overview --at 0.5,1 --out " + (dir / "snaps").string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::is_regular_file(dir / "snaps/snapshot_001.png"));
+}
+
+// In a breathing duct (samples/motions/breathing-z-10mm.json, the S-tube case's motion) the
+// recorded trajectory carries the wall's offset per sample, and the replay, reading the motion
+// named by the log, gives the same bytes.
+TEST(Replay, BreathingDuctSessionReplaysByteIdentically) {
+  const fs::path dir = kScratch.test_dir();
+  const CaseFiles files = write_case(dir, ducts::s_tube());
+  const fs::path motion_path = fs::path(ENDOPROTO_SOURCE_DIR) / "samples/motions/breathing-z-10mm.json";
+  const DuctMotion motion = read_duct_motion(motion_path);
+  SessionInputs in = inputs_for(files, ducts::short_design());
+  in.motion = &motion;
+  NavigationSettings settings = settings_for(files);
+  settings.duct_motion = motion_path;
+  const fs::path rec = dir / "rec";
+  {
+    Session s(in, SessionOptions{});
+    Recorder r(rec, settings, s);
+    s.apply(controller(NavController::Agents, 1));
+    s.apply(push(10.0, 2));
+    // 10 sin(3 pi / 4) = 7.1 mm along z; tolerance 0.05 mm (the session stops within a step past
+    // 1.5 s, where the wall moves by under 0.01 mm)
+    s.advance_to(1.5);
+    ASSERT_TRUE(s.error().empty()) << s.error();
+    EXPECT_NEAR(s.snapshot().wall_offset_mm.z(), 10.0 * std::sin(0.75 * std::numbers::pi), 0.05);
+  }
+  const ChainTrajectory t = read_trajectory_csv(rec / "trajectory.csv");
+  ASSERT_TRUE(t.moving_wall());
+  replay_log_file(rec / "commands.jsonl", {}, dir / "replayed.csv");
+  EXPECT_TRUE(read_all(dir / "replayed.csv") == read_all(rec / "trajectory.csv"));
 }

@@ -10,6 +10,7 @@
 #include <numbers>
 
 #include "stages/navigate/session.hpp"
+#include "stages/render/head_camera.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "tests/navigate/navigate_ducts.hpp"
 
@@ -210,6 +211,44 @@ TEST(Session, ManualBendingTurnsTheHeadAndTheChainFollowsIt) {
   std::printf("[manual] t 9 s, after 2 s of bend y -1: head y joint %.2f deg\n", angle(N));
   EXPECT_LT(angle(N), -8.0);
   EXPECT_TRUE(s.error().empty()) << s.error();
+}
+
+// The snapshot's links and camera are the renderer's kinematics (render::link_poses, head_pose)
+// of the same insertion and joint angles, from the centreline alone: the head camera a client
+// draws from a snapshot is the one endoproto-render draws from the recorded trajectory
+// (tolerance 1e-9 mm, 1e-12 on the axes' unit vectors), here with bent joints in the S-tube.
+TEST(Session, SnapshotPosesAreTheRenderersKinematics) {
+  const Duct& duct = ducts::s_tube();
+  const ChainDesign design = ducts::short_design();
+  Session s(inputs_for(duct, design), SessionOptions{});
+  s.apply(controller(NavController::Follow));
+  s.apply(push(10.0));
+  s.advance_to(3.0);
+  s.apply(controller(NavController::Manual));
+  s.apply(bend(0.7, -0.4));
+  s.advance_to(3.5);
+  const Snapshot snap = s.snapshot();
+  std::vector<double> angles_deg(10, 0.0);
+  double max_angle = 0.0;
+  // The joint angles of the current state: the last sample is at the current time (3.5 s is a
+  // multiple of the sample period).
+  const ChainTrajectory& t = s.trajectory();
+  ASSERT_EQ(t.time_s.back(), snap.time_s);
+  for (int j = 1; j <= 10; ++j) {
+    angles_deg[static_cast<std::size_t>(j - 1)] = t.angle_deg(t.samples() - 1, j);
+    max_angle = std::max(max_angle, std::abs(angles_deg[static_cast<std::size_t>(j - 1)]));
+  }
+  EXPECT_GT(max_angle, 5.0);
+  const render::DuctEntryPose entry = render::duct_entry_pose(duct.centreline);
+  const render::HeadPose head = render::head_pose(design, entry, t.insertion_mm.back(), angles_deg.data());
+  EXPECT_LT((head.tip_mm - snap.head_tip_mm).norm(), 1e-9);
+  EXPECT_LT((head.axes - snap.head_axes).cwiseAbs().maxCoeff(), 1e-12);
+  const std::vector<render::LinkPose> links = render::link_poses(design, entry, t.insertion_mm.back(), angles_deg.data());
+  ASSERT_EQ(links.size(), snap.links.size());
+  for (std::size_t i = 0; i < links.size(); ++i) {
+    EXPECT_LT((links[i].proximal_mm - snap.links[i].proximal_mm).norm(), 1e-9) << i;
+    EXPECT_LT((links[i].distal_mm - snap.links[i].distal_mm).norm(), 1e-9) << i;
+  }
 }
 
 // A session that diverges reports it in the snapshot, stands still, and a Reset brings it back.
