@@ -91,6 +91,20 @@ SessionInputs inputs_for(const CaseFiles& c, const ChainDesign& design) {
   return in;
 }
 
+// DIR/rec: three links of 10 mm pushed at 10 mm/s for `steps` steps, then paused if asked; the
+// recorder's destructor finishes the record.
+fs::path record_push(const fs::path& dir, const CaseFiles& files, long steps, bool pause) {
+  ChainDesign design;
+  design.links.lengths_mm = {10, 10, 10};
+  const fs::path rec = dir / "rec";
+  Session s(inputs_for(files, design), SessionOptions{});
+  Recorder r(rec, settings_for(files), s);
+  s.apply(push(10.0, 1));
+  s.advance_steps(steps);
+  if (pause) s.apply(make(Command::Kind::Pause, 2));
+  return rec;
+}
+
 // The script: every command kind, controller and bound, a reset in the middle.
 void play_script(Session& s) {
   std::uint64_t seq = 1;
@@ -193,16 +207,9 @@ TEST(Replay, BadLogsAndFlagsAreRefused) {
   const fs::path dir = kScratch.test_dir();
   const ducts::Duct duct = ducts::straight_tube();
   const CaseFiles files = write_case(dir, duct);
+  const fs::path rec = record_push(dir, files, 200, true);
   ChainDesign design;
   design.links.lengths_mm = {10, 10, 10};
-  const fs::path rec = dir / "rec";
-  {
-    Session s(inputs_for(files, design), SessionOptions{});
-    Recorder r(rec, settings_for(files), s);
-    s.apply(push(10.0, 1));
-    s.advance_steps(200);
-    s.apply(make(Command::Kind::Pause, 2));
-  }  // the destructor finishes the record
   // A second recorder into the same folder is refused: a record is never overwritten.
   {
     Session s(inputs_for(files, design), SessionOptions{});
@@ -258,15 +265,7 @@ TEST(Replay, RecordedTrajectoryEntersThePipelineRenders) {
   tube.radius = 4.0;
   tube.length = 80.0;
   write_mesh(dir / "duct.vtp", tube.mesh());
-  ChainDesign design;
-  design.links.lengths_mm = {10, 10, 10};
-  const fs::path rec = dir / "rec";
-  {
-    Session s(inputs_for(files, design), SessionOptions{});
-    Recorder r(rec, settings_for(files), s);
-    s.apply(push(10.0, 1));
-    s.advance_to(1.0);
-  }
+  const fs::path rec = record_push(dir, files, 2000, false);
   const ChainTrajectory t = read_trajectory_csv(rec / "trajectory.csv");
   ASSERT_EQ(t.samples(), 101u);  // after step 1, then every 10 ms to 1 s
   const std::string common = "--mesh " + (dir / "duct.vtp").string() + " --centreline " + files.centreline.string() +
