@@ -23,11 +23,11 @@ endoproto_solver_lto_objects(endoproto_simulate)
 add_executable(endoproto-simulate main.cpp snapshots.cpp)
 target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_cli nlohmann_json::nlohmann_json
                       opencv_core opencv_imgproc)
-# --replay runs a recorded navigation session (stages/navigate).
+# --replay runs a recorded navigation session (stages/navigate, configured before this folder);
+# a build of selected stages without navigate (ENDOPROTO_STAGES) has no --replay.
 if(TARGET endoproto_navigate_core)
   target_link_libraries(endoproto-simulate PRIVATE endoproto_navigate_core)
-else()
-  message(FATAL_ERROR "endoproto-simulate needs the navigate stage (ENDOPROTO_STAGES: add navigate)")
+  target_compile_definitions(endoproto-simulate PRIVATE ENDOPROTO_SIMULATE_REPLAY=1)
 endif()
 endoproto_solver_lto_program(endoproto-simulate)
 

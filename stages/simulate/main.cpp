@@ -21,7 +21,9 @@
 #include "stages/common/cli_main.hpp"
 #include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
+#if ENDOPROTO_SIMULATE_REPLAY
 #include "stages/navigate/replay.hpp"
+#endif
 #include "stages/simulate/duct_run.hpp"
 #include "stages/simulate/moving_wall.hpp"
 #include "stages/simulate/snapshots.hpp"
@@ -95,7 +97,7 @@ int main(int argc, char** argv) {
   app.add_option("--centreline-frame", centreline_frame,
                  "Frame of a centreline file that records none (VMTK writes RAS)")
       ->check(CLI::IsMember({"lps", "ras"}, CLI::ignore_case))->capture_default_str();
-  auto* design_opt = app.add_option("--design", design_path,
+  [[maybe_unused]] auto* design_opt = app.add_option("--design", design_path,
                                     "Chain design (endoproto-chain-design JSON); required unless --replay");
   app.add_option("--controller", controller, "passive | follow | agents")
       ->check(CLI::IsMember({"passive", "follow", "agents"}))->capture_default_str();
@@ -146,6 +148,7 @@ int main(int argc, char** argv) {
   auto* step_opt = app.add_option("--step-order", step_order, "Figure 4 experiment: order every joint DEG at t = 0");
   step_opt->excludes("--grid")->excludes("--centreline")->excludes("--gravity")->excludes("--insertion-force")
       ->excludes(target_opt)->excludes(motion_opt);
+#if ENDOPROTO_SIMULATE_REPLAY
   std::string replay_path;
   auto* replay_opt = app.add_option(
       "--replay", replay_path,
@@ -158,6 +161,7 @@ int main(int argc, char** argv) {
       ->excludes(speed_opt)->excludes("--insertion-force")->excludes("--gravity")->excludes(depth_opt)
       ->excludes(target_opt)->excludes("--dt")->excludes("--integrator")->excludes("--quiet-step")
       ->excludes("--sample-period")->excludes("--report")->excludes("--frames");
+#endif
   endoproto::cli::CommonFlags common;
   endoproto::cli::add_common_flags(app, common);
 
@@ -181,6 +185,7 @@ int main(int argc, char** argv) {
     if (!(dt >= 0.0) || !std::isfinite(dt)) throw endoproto::cli::UsageError("--dt: must be a finite positive step");
     if (quiet_step && (!(*quiet_step >= 0.0) || !std::isfinite(*quiet_step) || *quiet_step > 1.0))
       throw endoproto::cli::UsageError("--quiet-step: must be a finite step between 0 and 1 s");
+#if ENDOPROTO_SIMULATE_REPLAY
     if (replay_opt->count()) {
       nav::ReplayFiles files;
       if (!grid_path.empty()) files.grid = grid_path;
@@ -190,6 +195,7 @@ int main(int argc, char** argv) {
       nav::replay_log_file(replay_path, files, out_path);
       return 0;
     }
+#endif
     if (design_path.empty()) throw endoproto::cli::UsageError("--design: required unless --replay is given");
     const std::optional<std::filesystem::path> report =
         report_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(report_path);
