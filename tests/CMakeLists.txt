@@ -63,16 +63,14 @@ foreach(dir ${ENDOPROTO_STAGE_TEST_DIRS})
 endforeach()
 
 # The navigation session's core (stages/navigate, library endoproto_navigate_core): its tests
-# make their ducts with the phantom library.
-if(TARGET endoproto_navigate_core AND TARGET endoproto_phantom)
+# make their ducts with the phantom library and check the session against the renderer's
+# kinematics and program.
+if(TARGET endoproto_navigate_core AND TARGET endoproto_phantom AND TARGET endoproto_render)
   file(GLOB ENDOPROTO_NAVIGATE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/navigate/test_*.cpp)
   foreach(t ${ENDOPROTO_NAVIGATE_TESTS})
     endoproto_gtest(${t} endoproto_navigate_core endoproto_phantom endoproto_formats)
   endforeach()
-  # The session's poses are checked against the renderer's head camera kinematics.
-  if(TARGET test_session AND TARGET endoproto_render)
-    target_link_libraries(test_session PRIVATE endoproto_render)
-  endif()
+  target_link_libraries(test_session PRIVATE endoproto_render)
   # The replay test runs endoproto-simulate --replay and the recorded trajectory through
   # endoproto-render.
   if(TARGET test_replay)
