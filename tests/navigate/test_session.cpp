@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <numbers>
 
+#include "formats/error.hpp"
 #include "stages/navigate/session.hpp"
 #include "stages/render/head_camera.hpp"
 #include "stages/simulate/duct_run.hpp"
@@ -249,6 +250,39 @@ TEST(Session, SnapshotPosesAreTheRenderersKinematics) {
     EXPECT_LT((links[i].proximal_mm - snap.links[i].proximal_mm).norm(), 1e-9) << i;
     EXPECT_LT((links[i].distal_mm - snap.links[i].distal_mm).norm(), 1e-9) << i;
   }
+}
+
+// With a target on the centreline 35 mm from the source, follow plans the path to it and the
+// snapshot reports the head's tip reaching its ball (radius 4 mm, the duct's radius there:
+// endoproto-simulate's default); a target outside the lumen is refused when the session is made.
+TEST(Session, FollowReachesATargetAndTheSnapshotSaysSo) {
+  const Duct& duct = ducts::s_tube();
+  SessionInputs in = inputs_for(duct, ducts::short_design());
+  const CentrelineBranch& b = duct.centreline.branches.front();
+  std::size_t k = 0;
+  while (k + 1 < b.points.size() && b.points[k].arc_mm < 35.0) ++k;
+  in.target_mm = b.points[k].position_mm;
+  in.target_radius_mm = 4.0;
+  Session s(in, SessionOptions{});
+  EXPECT_FALSE(s.snapshot().target_reached);
+  // The head's tip starts at the source (tolerance 1e-9 mm).
+  EXPECT_NEAR(*s.snapshot().target_distance_mm, (*in.target_mm - s.entry().source_mm).norm(), 1e-9);
+  s.apply(controller(NavController::Follow));
+  s.apply(push(5.0));
+  double reached_at = -1.0, closest = 1e9;
+  while (s.time_s() < 9.0 && reached_at < 0.0) {
+    s.advance_to(s.time_s() + 0.01);
+    const Snapshot snap = s.snapshot();
+    closest = std::min(closest, *snap.target_distance_mm);
+    EXPECT_EQ(snap.target_reached, *snap.target_distance_mm <= 4.0);
+    if (snap.target_reached) reached_at = snap.time_s;
+  }
+  std::printf("[target] reached at %.2f s (insertion %.1f mm), closest %.2f mm\n", reached_at,
+              s.snapshot().insertion_mm, closest);
+  EXPECT_GT(reached_at, 0.0);
+  EXPECT_TRUE(s.error().empty()) << s.error();
+  in.target_mm = Eigen::Vector3d(40, 40, 0);
+  EXPECT_THROW({ Session outside(in, SessionOptions{}); }, FormatError);
 }
 
 // A session that diverges reports it in the snapshot, stands still, and a Reset brings it back.
