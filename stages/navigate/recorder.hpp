@@ -8,6 +8,11 @@
 //                        atomically every rewrite_period_s of wall-clock time and at finish()
 //   DIR/trajectory-K.csv, .vtp  segment K (1, 2, ...) ended by the K-th Reset, written then
 // A replay of commands.jsonl (replay.hpp) gives the last segment's trajectory byte for byte.
+// The recorder writes from the session's thread, as an observer: a write that fails throws
+// FormatError out of Session::apply or advance_*. A rewrite blocks that thread: two atomic
+// writes (each fsync'ed) of the whole segment; 12 ms for a 2 s segment of 10 links, most of it
+// the fsyncs (tests/navigate/test_replay.cpp prints it). A caller holding real time may space
+// the rewrites out (rewrite_period_s) or keep them off its clock.
 #pragma once
 
 #include <chrono>

@@ -5,6 +5,7 @@
 // logs are refused with one line, nothing written.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <filesystem>
@@ -151,6 +152,11 @@ TEST(Replay, RecordedSessionReplaysByteIdentically) {
     ASSERT_TRUE(s.error().empty()) << s.error();
     recorded_steps = s.step();
     EXPECT_NEAR(s.snapshot().insertion_mm, 0.0, 2 * 20.0 * s.dt_s());
+    const auto t0 = std::chrono::steady_clock::now();
+    r.write_trajectory();
+    const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("[recorder] rewrite of %zu samples (CSV and VTP): %.2f ms\n",
+                s.trajectory().samples(), ms);
     r.finish();
     EXPECT_EQ(r.segments_ended(), 1);
   }
