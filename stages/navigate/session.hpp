@@ -8,14 +8,15 @@
 //   force beyond the design's max_insertion_force_N ramps the speed to 0, see simulator.hpp).
 // - Insertion bounds: [0, max_insertion_mm()], the smaller of the chain's length and the duct's
 //   longest path from the source. Moving towards a bound, the speed is ramped to 0 once the
-//   ramp's stopping distance (|v| insertion_ramp_s / 2) reaches it, so the base stops at the bound
-//   within about a step's travel (|v| dt: 0.01 mm at 20 mm/s); a Push further out of the bound is
-//   held at 0 until one points back in.
+//   ramp's stopping distance and a step's travel (|v| (insertion_ramp_s / 2 + dt)) reach it, so
+//   the base stops at the bound or just short of it (within two steps' travel, 2 |v| dt: 0.02 mm
+//   at 20 mm/s, in the tests) and is held there. A new Push re-arms the check: one further out
+//   moves the base by at most that again before it stops.
 // - Controllers, switched live (orders refreshed every control_period_s):
 //   Passive  no power at all;
 //   Follow   follow_orders on the path to the target if one is given, else the farthest path;
 //   Agents   AgentsController on the sensed contact forces, joints in the introducer undriven;
-//   Manual   the head's two last joints (one about x, one about y) get orders that move towards
+//   Manual   the head's joints (the last joint about x, the last about y) get orders that move towards
 //            bend * limit at most bend_rate_per_s limits per second; the other joints follow the
 //            path the head's tip traced (follow-the-leader): the tip's position is recorded at
 //            every 0.5 mm of insertion, so that the path's arc is the insertion at which the tip
@@ -24,11 +25,12 @@
 //            orders from the joints' angles. A Bend is kept under the other controllers and
 //            steers once Manual is chosen.
 // - Pause: advance does nothing until Resume (time stands still). Reset: back to the initial
-//   state at time 0, step 0, standing, controller Passive, not paused, error cleared; the
-//   trajectory restarts (an observer sees the Reset before it takes effect, with the ended
-//   segment's trajectory).
+//   state at time 0, step 0, standing, controller Passive, bend 0, not paused, error cleared;
+//   the trajectory restarts (an observer sees the Reset before it takes effect, with the ended
+//   segment's trajectory); the log keeps every command.
 // - Divergence (SimulationError) is caught: snapshot().error holds its message and the session
-//   stands still until Reset; a command other than Reset is logged but changes nothing.
+//   stands still until Reset; a command other than Reset is logged (and its seq echoed) but
+//   changes nothing.
 // - Trajectory samples as duct runs take them: after step 1, then every sample_period_s.
 // Not thread-safe: one thread applies, advances and reads.
 #pragma once
@@ -77,7 +79,7 @@ struct Snapshot {
   Eigen::Vector3d head_tip_mm = Eigen::Vector3d::Zero();     // camera pose, render::head_pose's
   Eigen::Matrix3d head_axes = Eigen::Matrix3d::Identity();   // columns: head x, y, z (view)
   double total_force_N = 0.0, max_link_force_N = 0.0, sma_energy_J = 0.0, max_penetration_mm = 0.0;
-  std::optional<double> target_distance_mm;  // tip to the target's centre
+  std::optional<double> target_distance_mm;  // head's tip to the target point, mm
   bool target_reached = false;               // tip within target_radius_mm
   bool warning = false;                      // max_link_force_N > warn_force_N
   Eigen::Vector3d wall_offset_mm = Eigen::Vector3d::Zero();  // moving duct at time_s
