@@ -315,6 +315,37 @@ NavigationLog parse_navigation_log(std::string_view text, std::string_view where
   return log;
 }
 
+NavigationLogWriter::NavigationLogWriter(const std::filesystem::path& path, const NavigationSettings& settings)
+    : path_(path) {
+  const std::string first = navigation_settings_line(settings);
+  // "x": created exclusively, so that a record is never written over.
+  file_ = std::fopen(path.c_str(), "wbx");
+  if (!file_)
+    fail(path.string(), "",
+         std::filesystem::exists(path) ? "already exists (a record is never overwritten)" : "cannot be created");
+  line(first);
+}
+
+NavigationLogWriter::~NavigationLogWriter() {
+  if (file_) std::fclose(file_);
+}
+
+void NavigationLogWriter::line(const std::string& text) {
+  if (!file_) fail(path_.string(), "", "the log was closed by its end line");
+  if (std::fwrite(text.data(), 1, text.size(), file_) != text.size() || std::fputc('\n', file_) == EOF ||
+      std::fflush(file_) != 0)
+    fail(path_.string(), "", "write failed");
+}
+
+void NavigationLogWriter::command(const NavLoggedCommand& c) { line(navigation_command_line(c)); }
+
+void NavigationLogWriter::end(long end_step, double time_s) {
+  line(navigation_end_line(end_step, time_s));
+  const int rc = std::fclose(file_);
+  file_ = nullptr;
+  if (rc != 0) fail(path_.string(), "", "close failed");
+}
+
 NavigationLog read_navigation_log(const std::filesystem::path& path, const ReadLimits& limits) {
   const std::string text = read_file_bytes(path, limits.max_bytes);
   return parse_navigation_log(text, path.string());

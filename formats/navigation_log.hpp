@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -100,6 +101,26 @@ std::string nav_command_json_text(const NavCommand& c);
 std::string navigation_settings_line(const NavigationSettings& s);
 std::string navigation_command_line(const NavLoggedCommand& c);
 std::string navigation_end_line(long end_step, double time_s);
+
+// Writes a log as its session runs: the file is created anew (one that exists is refused) with
+// the settings line, and every later line is written and flushed at once, so that what was
+// applied is in the file when the process dies. FormatError naming the file on any failure.
+class NavigationLogWriter {
+ public:
+  NavigationLogWriter(const std::filesystem::path& path, const NavigationSettings& settings);
+  ~NavigationLogWriter();
+  NavigationLogWriter(const NavigationLogWriter&) = delete;
+  NavigationLogWriter& operator=(const NavigationLogWriter&) = delete;
+
+  void command(const NavLoggedCommand& c);
+  void end(long end_step, double time_s);  // the end line; the file is then closed
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  void line(const std::string& text);
+  std::filesystem::path path_;
+  std::FILE* file_ = nullptr;
+};
 
 // Parses a whole log; errors name `where`, the line ("line 12") and the field. Commands must
 // not go back in step except after a reset (a step below the previous one needs a reset before

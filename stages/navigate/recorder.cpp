@@ -31,8 +31,6 @@ Recorder::Recorder(const fs::path& dir, const NavigationSettings& settings, Sess
   std::error_code ec;
   fs::create_directory(dir_, ec);
   if (ec || !fs::is_directory(dir_)) fail(dir_.string(), "--record", "cannot create the folder: " + ec.message());
-  const fs::path log_path = dir_ / "commands.jsonl";
-  if (fs::exists(log_path)) fail(log_path.string(), "--record", "already holds a recorded session");
   NavigationSettings s = settings;
   s.grid = absolute_path(s.grid);
   s.centreline = absolute_path(s.centreline);
@@ -42,10 +40,8 @@ Recorder::Recorder(const fs::path& dir, const NavigationSettings& settings, Sess
   s.options = session.options();
   s.target_mm = session.inputs().target_mm;
   s.target_radius_mm = session.inputs().target_radius_mm;
+  log_.emplace(dir_ / "commands.jsonl", s);  // first: refuses a folder that holds a record
   write_file_atomic(dir_ / "design.json", to_json_text(s.design));
-  log_.open(log_path, std::ios::out | std::ios::trunc | std::ios::binary);
-  if (!log_) fail(log_path.string(), "--record", "cannot be written");
-  append_line(navigation_settings_line(s));
   last_write_ = std::chrono::steady_clock::now();
   session.set_observer(this);
 }
@@ -59,15 +55,9 @@ Recorder::~Recorder() {
   if (session_) session_->set_observer(nullptr);
 }
 
-void Recorder::append_line(const std::string& line) {
-  log_ << line << '\n';
-  log_.flush();
-  if (!log_) fail((dir_ / "commands.jsonl").string(), "--record", "write failed");
-}
-
 void Recorder::on_command(const Session& session, const LoggedCommand& command) {
   if (finished_) return;
-  append_line(navigation_command_line(command));
+  log_->command(command);
   if (command.command.kind == Command::Kind::Reset) {
     // The session still holds the segment the reset ends.
     ++segments_;
@@ -92,8 +82,7 @@ void Recorder::write_trajectory() {
 void Recorder::finish() {
   if (finished_) return;
   finished_ = true;
-  append_line(navigation_end_line(session_->step(), session_->time_s()));
-  log_.close();
+  log_->end(session_->step(), session_->time_s());
   write_trajectory();
 }
 

@@ -9,15 +9,14 @@
 //   DIR/trajectory-K.csv, .vtp  segment K (1, 2, ...) ended by the K-th Reset, written then
 // A replay of commands.jsonl (replay.hpp) gives the last segment's trajectory byte for byte.
 // The recorder writes from the session's thread, as an observer: a write that fails throws
-// FormatError out of Session::apply or advance_*. A rewrite blocks that thread: two atomic
-// writes (each fsync'ed) of the whole segment; 12 ms for a 2 s segment of 10 links, most of it
-// the fsyncs (tests/navigate/test_replay.cpp prints it). A caller holding real time may space
-// the rewrites out (rewrite_period_s) or keep them off its clock.
+// FormatError out of Session::apply or advance_*. A rewrite blocks that thread for two atomic
+// writes (each fsync'ed) of the whole segment (tests/navigate/test_replay.cpp prints its
+// cost); a caller holding real time may space the rewrites out (rewrite_period_s).
 #pragma once
 
 #include <chrono>
 #include <filesystem>
-#include <fstream>
+#include <optional>
 
 #include "formats/navigation_log.hpp"
 #include "stages/navigate/session.hpp"
@@ -49,10 +48,9 @@ class Recorder final : public SessionObserver {
   int segments_ended() const { return segments_; }
 
  private:
-  void append_line(const std::string& line);
   std::filesystem::path dir_;
   Session* session_;
-  std::ofstream log_;
+  std::optional<NavigationLogWriter> log_;
   double rewrite_period_s_;
   std::chrono::steady_clock::time_point last_write_;
   int segments_ = 0;

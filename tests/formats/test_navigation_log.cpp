@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "formats/error.hpp"
@@ -165,4 +166,33 @@ TEST(NavigationLog, DamagedLogsAreRefusedNamingLineAndField) {
     s.back() = R"({"end_step":2,"time_s":0.001})";  // before the last command's step 3
     refused(s, "line 7", "end_step");
   }
+}
+
+// The writer's file is the lines above, each flushed as written (read back while it is still
+// open); it never writes over a file.
+TEST(NavigationLog, WriterAppendsAndFlushesEveryLineAndNeverOverwrites) {
+  const fs::path p = kScratch.root() / "written.jsonl";
+  fs::remove(p);
+  {
+    NavigationLogWriter w(p, settings());
+    for (const NavLoggedCommand& c : commands()) {
+      w.command(c);
+      std::ifstream in(p, std::ios::binary);
+      const std::string now((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      EXPECT_EQ(now.substr(now.size() - navigation_command_line(c).size() - 1), navigation_command_line(c) + "\n");
+    }
+    w.end(9, 0.0045);
+    EXPECT_THROW(w.command(commands()[0]), FormatError);
+  }
+  std::ifstream in(p, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, log_text(good_lines()));
+  try {
+    NavigationLogWriter again(p, settings());
+    ADD_FAILURE() << "a log was written over";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find(p.string() + ": already exists"), std::string::npos) << e.what();
+  }
+  std::ifstream after(p, std::ios::binary);
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(after)), std::istreambuf_iterator<char>()), text);
 }
