@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
 
 #include "formats/error.hpp"
 #include "stages/simulate/agents.hpp"
@@ -313,6 +314,7 @@ void Session::apply(const Command& c) {
 
 void Session::advance_to(double t) {
   Impl& m = *impl_;
+  if (!std::isfinite(t)) throw std::invalid_argument("Session::advance_to: the time must be finite");
   while (!m.paused && m.error.empty() && m.simulation->time_s() < t) m.step_once();
   if (m.observer) m.observer->on_advanced(*this);
 }

@@ -110,7 +110,8 @@ class Session {
   // Logs the command with the current step index and time, then applies it: it takes effect at
   // the start of the next step (a Reset at once).
   void apply(const Command& command);
-  // Fixed steps of dt until time_s() >= time_s; paused or diverged: does nothing.
+  // Fixed steps of dt until time_s() >= time_s (finite, else std::invalid_argument); paused or
+  // diverged: does nothing.
   void advance_to(double time_s);
   void advance_steps(long n);  // the same by a count (replay, tests)
 
