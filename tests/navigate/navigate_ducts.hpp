@@ -51,7 +51,9 @@ inline Duct straight_tube(double radius_mm = 4.0, double length_mm = 80.0) {
 }
 
 // The S-tube case's duct (samples/cases/s-tube.mk: --shape s-tube --size 96,96,128 --spacing 0.5
-// --radius 4). Away from the wall the distance is clamped to +6 mm (inside, it is exact).
+// --radius 4). Outside the wall the distance is clamped to +2 mm (inside, it is exact): the
+// contact and its broad phase read it within a link radius (1.5 mm) of the wall, and a
+// clamped value is a lower bound, which keeps the broad phase conservative.
 inline const Duct& s_tube() {
   static const Duct duct = [] {
     PhantomParams p;
@@ -63,7 +65,7 @@ inline const Duct& s_tube() {
     const PhantomDesign design = design_phantom(p, g);
     Eigen::Vector3d lo, hi;
     g.world_bounds(lo, hi);
-    constexpr double kBandMm = 6.0;
+    constexpr double kBandMm = 2.0;
     const TubeDistanceField field(design.tubes, lo, hi, kBandMm);
     Duct d;
     d.grid.geometry = g;

@@ -17,6 +17,15 @@
 
 using namespace endoproto;
 using namespace endoproto::nav;
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define ENDOPROTO_TEST_ASAN 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define ENDOPROTO_TEST_ASAN 1
+#endif
+
 namespace ducts = endoproto::testing;
 using ducts::Duct;
 
@@ -363,6 +372,8 @@ TEST(Session, RunsFasterThanRealTimeWithContact) {
     std::printf("[rate %s] %ld steps in %.3f s: %.0f steps/s, %.1f x real time; max link force %.4f N\n",
                 controller_name(n), s.step(), wall_s, s.step() / wall_s, s.time_s() / wall_s, max_force);
     EXPECT_GT(max_force, 0.0);
+#if !ENDOPROTO_TEST_ASAN  // the sanitizers slow the step some thirtyfold
     EXPECT_GT(s.time_s() / wall_s, 10.0);
+#endif
   }
 }
