@@ -14,18 +14,10 @@
 #include "stages/render/head_camera.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "tests/navigate/navigate_ducts.hpp"
+#include "tests/support/sanitizers.hpp"
 
 using namespace endoproto;
 using namespace endoproto::nav;
-#if defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define ENDOPROTO_TEST_ASAN 1
-#endif
-#endif
-#if defined(__SANITIZE_ADDRESS__)
-#define ENDOPROTO_TEST_ASAN 1
-#endif
-
 namespace ducts = endoproto::testing;
 using ducts::Duct;
 

@@ -10,14 +10,7 @@
 #include <string>
 #include <vector>
 
-#if defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define ENDOPROTO_TEST_ASAN 1
-#endif
-#endif
-#if defined(__SANITIZE_ADDRESS__)
-#define ENDOPROTO_TEST_ASAN 1
-#endif
+#include "tests/support/sanitizers.hpp"
 
 namespace {
 
