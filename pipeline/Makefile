@@ -111,7 +111,7 @@ DEVOXELISE_INPUT := $(VOLUME)
 ALL :=
 
 # The first rule is the default goal; its prerequisites are filled in at the end of the file.
-.PHONY: default all clean list
+.PHONY: default all clean list navigate
 default: all
 
 # ---- Volume ----------------------------------------------------------------------------------
@@ -301,6 +301,14 @@ all: $(ALL) $(REPORT)
 
 list:
 	@printf '%s\n' $(ALL) $(REPORT)
+
+# The live simulator on the case's duct (endoproto-navigate): open the URL it prints in a browser,
+# Ctrl-C ends it. NAVIGATE_ARGS adds its flags, e.g. NAVIGATE_ARGS='--record out/session
+# --duct-motion $(DUCT_MOTION)'.
+NAVIGATE ?= $(BIN)/endoproto-navigate
+NAVIGATE_ARGS ?=
+navigate: $(MESH) $(GRID) $(CL) $(DESIGN)
+	$(NAVIGATE) --grid $(GRID) --centreline $(CL) --mesh $(MESH) --design $(DESIGN) $(NAVIGATE_ARGS)
 
 clean:
 	rm -rf $(OUT)
