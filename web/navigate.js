@@ -142,7 +142,8 @@ function connect() {
 }
 
 const chart = new StripChart($('forces'), $('forces-scale'), 10.0);
-const view = new DuctView($('view3d'));
+// ?view3d=0 leaves the 3D view out (a machine without a GPU draws WebGL on its CPU).
+const view = new DuctView($('view3d'), new URLSearchParams(location.search).get('view3d') !== '0');
 
 async function start() {
   info = await (await fetch('/info.json')).json();

@@ -4,19 +4,37 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 
+// Most redraws a second: with a GPU, and with a software renderer (SwiftShader, a headless
+// browser), whose drawing takes the page's main thread from the head camera's frames.
+const MAX_FPS = 20;
+const MAX_FPS_SOFTWARE = 3;
+
+function isSoftware(renderer) {
+  const gl = renderer.getContext();
+  const ext = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = ext ? gl.getParameter(ext.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER);
+  return /swiftshader|llvmpipe|software/i.test(String(name));
+}
+
 export class DuctView {
-  constructor(container) {
+  constructor(container, enabled = true) {
     this.container = container;
     this.links = [];
     this.info = null;
+    this.renderer = null;
+    if (!enabled) {
+      container.textContent = 'The 3D view is off (?view3d=0).';
+      return;
+    }
     try {
-      this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+      this.renderer = new THREE.WebGLRenderer({ antialias: false });
     } catch (e) {
       container.textContent = 'This browser has no WebGL: the 3D view is off (the rest of the page works).';
       this.renderer = null;
       return;
     }
-    this.renderer.setPixelRatio(window.devicePixelRatio);
+    this.maxFps = isSoftware(this.renderer) ? MAX_FPS_SOFTWARE : MAX_FPS;
+    if (this.maxFps === MAX_FPS_SOFTWARE) this.renderer.setPixelRatio(0.5);
     this.renderer.setSize(container.clientWidth, container.clientHeight);
     container.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
@@ -32,7 +50,24 @@ export class DuctView {
     this.scene.add(this.chain);
     this.cylinder = new THREE.CylinderGeometry(1, 1, 1, 16);
     new ResizeObserver(() => this.resize()).observe(container);
-    this.renderer.setAnimationLoop(() => this.renderer.render(this.scene, this.camera));
+    // Drawn on demand (a new state, the user turning the view), at most maxFps times a second.
+    this.lastDraw = 0;
+    this.scheduled = false;
+    this.controls.addEventListener('change', () => this.invalidate());
+    this.invalidate();
+  }
+
+  // Schedules one redraw, no sooner than 1 / maxFps after the last one; nothing runs while the
+  // view stands still.
+  invalidate() {
+    if (!this.renderer || this.scheduled) return;
+    this.scheduled = true;
+    const wait = Math.max(0, 1000 / this.maxFps - (performance.now() - this.lastDraw));
+    setTimeout(() => requestAnimationFrame(() => {
+      this.scheduled = false;
+      this.lastDraw = performance.now();
+      this.renderer.render(this.scene, this.camera);
+    }), wait);
   }
 
   resize() {
@@ -41,6 +76,7 @@ export class DuctView {
     this.renderer.setSize(w, h);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this.invalidate();
   }
 
   setInfo(info) {
@@ -73,6 +109,7 @@ export class DuctView {
     this.camera.far = 10 * s.radius;
     this.camera.updateProjectionMatrix();
     this.controls.update();
+    this.invalidate();
   }
 
   colour(forceN) {
@@ -101,5 +138,6 @@ export class DuctView {
       m.scale.set(radius, length, radius);
       m.material.color.copy(this.colour(l[6] ?? 0));
     });
+    this.invalidate();
   }
 }

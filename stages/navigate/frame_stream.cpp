@@ -34,9 +34,10 @@ render::Camera snapshot_camera(const nav::Snapshot& s, double fov_deg) {
                              "head camera");
 }
 
-FrameStream::FrameStream(const SurfaceMesh& mesh, const RealtimeSession& source, Sink sink,
+FrameStream::FrameStream(const SurfaceMesh& mesh, const RealtimeSession& source, Sink sink, Wanted wanted,
                          const FrameStreamOptions& options, std::string_view where)
-    : renderer_(mesh, renderer_options(options), where), source_(source), sink_(std::move(sink)), options_(options) {
+    : renderer_(mesh, renderer_options(options), where), source_(source), sink_(std::move(sink)),
+      wanted_(std::move(wanted)), options_(options) {
   render::validate_image_size(options.width, options.height, "--frame-size");
   render::validate_headlight(options.light, "light");
   thread_ = std::thread([this] { run(); });
@@ -64,6 +65,11 @@ void FrameStream::run() {
   Clock::time_point next = Clock::now();
   while (!stop_) {
     std::this_thread::sleep_until(next);
+    if (!wanted_()) {
+      next = Clock::now() + period;
+      version = -1;  // the first client gets a frame at once
+      continue;
+    }
     // A new state, or a frame at least every half second so that a newcomer sees something.
     const std::shared_ptr<const PublishedState> s = source_.wait_newer(version, 0.5);
     if (stop_) break;

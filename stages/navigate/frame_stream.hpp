@@ -36,10 +36,12 @@ render::Camera snapshot_camera(const nav::Snapshot& s, double fov_deg);
 class FrameStream {
  public:
   using Sink = std::function<void(std::shared_ptr<const std::string>)>;
+  // Whether anyone wants frames now (no client: nothing is rendered).
+  using Wanted = std::function<bool()>;
   // Builds the renderer over `mesh` (FormatError naming `where` for an unusable mesh or option)
   // and starts the thread.
-  FrameStream(const SurfaceMesh& mesh, const RealtimeSession& source, Sink sink, const FrameStreamOptions& options,
-              std::string_view where = "mesh");
+  FrameStream(const SurfaceMesh& mesh, const RealtimeSession& source, Sink sink, Wanted wanted,
+              const FrameStreamOptions& options, std::string_view where = "mesh");
   ~FrameStream();  // stop()
   FrameStream(const FrameStream&) = delete;
   FrameStream& operator=(const FrameStream&) = delete;
@@ -54,6 +56,7 @@ class FrameStream {
   render::Renderer renderer_;
   const RealtimeSession& source_;
   Sink sink_;
+  Wanted wanted_;
   FrameStreamOptions options_;
   std::atomic<bool> stop_{false};
   std::atomic<long long> frames_{0};

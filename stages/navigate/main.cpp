@@ -164,7 +164,7 @@ int main(int argc, char** argv) {
     FrameStream frames(mesh, live, [&](std::shared_ptr<const std::string> f) {
       backend.count_frame();
       server->publish_frame(std::move(f));
-    }, fo, mesh_path);
+    }, [&] { return server->client_count() > 0; }, fo, mesh_path);
     server->start();
     std::printf("endoproto-navigate: open http://%s:%u/\n", listen == "0.0.0.0" ? "127.0.0.1" : listen.c_str(),
                 static_cast<unsigned>(server->port()));

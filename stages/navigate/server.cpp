@@ -48,6 +48,7 @@ struct ServerState {
   std::atomic<bool> running{false};
   // Clients in the order they connected: the first controls. Touched on the I/O thread only.
   std::vector<std::shared_ptr<WsClient>> clients;
+  std::atomic<int> client_count{0};
   mutable std::mutex counters_mutex;
   ServerCounters counters;
 
@@ -283,6 +284,7 @@ void ServerState::tick_state() {
 
 void ServerState::add(const std::shared_ptr<WsClient>& c) {
   clients.push_back(c);
+  client_count = static_cast<int>(clients.size());
   count(&ServerCounters::connections);
   c->send_notice(controls(c.get()) ? R"({"type":"role","role":"control"})" : R"({"type":"role","role":"watch"})");
 }
@@ -290,6 +292,7 @@ void ServerState::add(const std::shared_ptr<WsClient>& c) {
 void ServerState::remove(WsClient* c) {
   const bool was_controller = controls(c);
   std::erase_if(clients, [c](const std::shared_ptr<WsClient>& p) { return p.get() == c; });
+  client_count = static_cast<int>(clients.size());
   if (was_controller && !clients.empty()) clients.front()->send_notice(R"({"type":"role","role":"control"})");
 }
 
@@ -328,6 +331,7 @@ void Server::stop() {
     impl_->state_timer.cancel();
     for (auto& c : std::vector(impl_->clients)) c->shut();
     impl_->clients.clear();
+    impl_->client_count = 0;
   });
   // Closing handshakes get a moment; then the loop is stopped whatever remains.
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -340,6 +344,8 @@ void Server::publish_frame(std::shared_ptr<const std::string> message) {
     for (auto& c : impl_->clients) c->send_frame(m);
   });
 }
+
+int Server::client_count() const { return impl_->client_count; }
 
 ServerCounters Server::counters() const {
   std::lock_guard lock(impl_->counters_mutex);

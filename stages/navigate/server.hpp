@@ -77,6 +77,8 @@ class Server {
   void publish_frame(std::shared_ptr<const std::string> message);
 
   ServerCounters counters() const;
+  // WebSocket clients connected now. Thread-safe.
+  int client_count() const;
 
  private:
   std::unique_ptr<ServerState> impl_;
