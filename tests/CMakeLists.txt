@@ -62,6 +62,26 @@ foreach(dir ${ENDOPROTO_STAGE_TEST_DIRS})
   endif()
 endforeach()
 
+# The navigation session's core (stages/navigate, library endoproto_navigate_core): its tests
+# make their ducts with the phantom library and check the session against the renderer's
+# kinematics and program.
+if(TARGET endoproto_navigate_core AND TARGET endoproto_phantom AND TARGET endoproto_render)
+  file(GLOB ENDOPROTO_NAVIGATE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/navigate/test_*.cpp)
+  foreach(t ${ENDOPROTO_NAVIGATE_TESTS})
+    endoproto_gtest(${t} endoproto_navigate_core endoproto_phantom endoproto_formats)
+  endforeach()
+  target_link_libraries(test_session PRIVATE endoproto_render)
+  # The replay test runs endoproto-simulate --replay and the recorded trajectory through
+  # endoproto-render.
+  if(TARGET test_replay)
+    foreach(program endoproto-simulate endoproto-render)
+      if(TARGET ${program})
+        add_dependencies(test_replay ${program})
+      endif()
+    endforeach()
+  endif()
+endif()
+
 # The programs' operator new, tested in a program of its own.
 if(TARGET test_large_pages)
   target_link_libraries(test_large_pages PRIVATE endoproto_large_pages)
