@@ -82,6 +82,27 @@ if(TARGET endoproto_navigate_core AND TARGET endoproto_phantom AND TARGET endopr
   endif()
 endif()
 
+# endoproto-navigate itself: under bad WebSocket clients (python3-websocket) and in headless
+# Chromium through WebDriver (chromium-driver, python3-selenium; skipped when absent). Each makes
+# the s-tube sample's duct with the pipeline's first stages; the browser test replays its recorded
+# session with endoproto-simulate --replay, and runs alone (the browser's frame rate is checked).
+set(ENDOPROTO_NAVIGATE_PROGRAMS endoproto-navigate endoproto-phantom endoproto-devoxelise endoproto-centreline
+    endoproto-simulate)
+set(ENDOPROTO_HAVE_NAVIGATE ON)
+foreach(p ${ENDOPROTO_NAVIGATE_PROGRAMS})
+  if(NOT TARGET ${p})
+    set(ENDOPROTO_HAVE_NAVIGATE OFF)
+  endif()
+endforeach()
+if(ENDOPROTO_HAVE_NAVIGATE)
+  foreach(t server browser)
+    add_test(NAME navigate.${t} COMMAND ${ENDOPROTO_PEER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/navigate/test_navigate_${t}.py
+             --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --work ${CMAKE_BINARY_DIR}/tests/navigate-work/${t})
+  endforeach()
+  set_tests_properties(navigate.server PROPERTIES TIMEOUT 120)
+  set_tests_properties(navigate.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL ON TIMEOUT 300)
+endif()
+
 # The programs' operator new, tested in a program of its own.
 if(TARGET test_large_pages)
   target_link_libraries(test_large_pages PRIVATE endoproto_large_pages)

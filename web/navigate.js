@@ -12,7 +12,7 @@ const FRAME_HEADER_BYTES = 32;
 // What the tests and the benchmark read (window.navStats).
 const stats = {
   role: 'none', frames: 0, framesPerSecond: 0, lastFrame: null, state: null, states: 0,
-  latenciesMs: [], refused: 0, closed: null, notices: [],
+  latenciesMs: [], drawMs: 0, drawn: 0, refused: 0, closed: null, notices: [],
 };
 window.navStats = stats;
 
@@ -36,6 +36,11 @@ const cameraContext = cameraCanvas.getContext('2d');
 let decoding = false;
 let waitingFrame = null;
 
+// The server sends at most two frames ahead of the acknowledgements (server.hpp).
+function ack(frame) {
+  if (socket && socket.readyState === WebSocket.OPEN) socket.send(`{"type":"ack","frame":${frame}}`);
+}
+
 // Frames are drawn newest first: while one decodes, a newer one replaces the waiting one.
 function showFrame(buffer) {
   const view = new DataView(buffer);
@@ -49,39 +54,49 @@ function showFrame(buffer) {
     simTime: view.getFloat64(24, true),
   };
   const now = performance.now();
-  for (const [s, t] of pending) {
-    if (s <= header.lastSeq) {
-      stats.latenciesMs.push(now - t);
-      pending.delete(s);
-    }
-  }
   stats.frames += 1;
   stats.lastFrame = header;
   frameTimes.push(now);
   while (frameTimes.length && frameTimes[0] < now - 1000) frameTimes.shift();
   stats.framesPerSecond = frameTimes.length;
-  waitingFrame = { header, blob: new Blob([new Uint8Array(buffer, FRAME_HEADER_BYTES)], { type: 'image/jpeg' }) };
+  if (waitingFrame) ack(waitingFrame.header.frame);  // passed over for this newer one
+  waitingFrame = { header, received: now, blob: new Blob([new Uint8Array(buffer, FRAME_HEADER_BYTES)], { type: 'image/jpeg' }) };
   if (!decoding) drawWaiting();
 }
 
 async function drawWaiting() {
   decoding = true;
   while (waitingFrame) {
-    const { header, blob } = waitingFrame;
+    const { header, blob, received } = waitingFrame;
     waitingFrame = null;
     try {
-      const bitmap = await createImageBitmap(blob);
+      const image = new Image();
+      const url = URL.createObjectURL(blob);
+      image.src = url;
+      await image.decode();
+      URL.revokeObjectURL(url);
       if (cameraCanvas.width !== header.width || cameraCanvas.height !== header.height) {
         cameraCanvas.width = header.width;
         cameraCanvas.height = header.height;
       }
-      cameraContext.drawImage(bitmap, 0, 0);
-      bitmap.close();
+      cameraContext.drawImage(image, 0, 0);
+      // A command's latency: from its sending to the drawing of the first frame that shows it.
+      const drawn = performance.now();
+      stats.drawMs += drawn - received;  // from the frame's arrival to its drawing
+      stats.drawn += 1;
+      for (const [s, t] of pending) {
+        if (s <= header.lastSeq) {
+          stats.latenciesMs.push(drawn - t);
+          pending.delete(s);
+        }
+      }
+      if (stats.latenciesMs.length > 1000) stats.latenciesMs.splice(0, stats.latenciesMs.length - 1000);
       $('frame-info').textContent = `frame ${header.frame}, t = ${header.simTime.toFixed(2)} s, ` +
         `${header.width} x ${header.height}, command ${header.lastSeq} applied`;
     } catch (e) {
       $('frame-info').textContent = `frame ${header.frame} could not be decoded`;
     }
+    ack(header.frame);
   }
   decoding = false;
 }

@@ -9,6 +9,7 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <deque>
@@ -17,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "stages/navigate/frame_message.hpp"
 #include "stages/navigate/rate_limit.hpp"
 #include "stages/navigate/web_assets.hpp"
 
@@ -29,6 +31,25 @@ namespace websocket = beast::websocket;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
 using Message = std::shared_ptr<const std::string>;
+
+// Frames a client may have unacknowledged: one being drawn, one on its way. More would queue in
+// the browser, whose main thread falls behind before the network does, and add latency.
+constexpr std::size_t kFramesInFlight = 2;
+
+// The one message the server reads itself: exactly {"type":"ack","frame":N}, N a decimal uint32.
+std::optional<std::uint32_t> parse_ack(std::string_view text) {
+  constexpr std::string_view head = R"({"type":"ack","frame":)";
+  if (text.size() > head.size() + 11 || !text.starts_with(head) || !text.ends_with('}')) return std::nullopt;
+  const std::string_view digits = text.substr(head.size(), text.size() - head.size() - 1);
+  if (digits.empty() || digits.size() > 10) return std::nullopt;
+  std::uint64_t v = 0;
+  for (char c : digits) {
+    if (c < '0' || c > '9') return std::nullopt;
+    v = v * 10 + static_cast<std::uint64_t>(c - '0');
+  }
+  if (v > 0xffffffffull) return std::nullopt;
+  return static_cast<std::uint32_t>(v);
+}
 
 double monotonic_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -96,6 +117,15 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
     frame_ = m;
     write_next();
   }
+  // {"type":"ack","frame":N}: the page has drawn (or passed over) frame N and every one before.
+  // Returns false for an ack of a frame not in flight.
+  bool acknowledge(std::uint32_t frame) {
+    if (std::find(in_flight_.begin(), in_flight_.end(), frame) == in_flight_.end()) return false;
+    while (!in_flight_.empty() && in_flight_.front() != frame) in_flight_.pop_front();
+    in_flight_.pop_front();
+    write_next();
+    return true;
+  }
   // Closes with a reason (1008: policy) once the write in flight, if any, is done.
   void close(std::string reason) {
     if (closing_) return;
@@ -137,6 +167,10 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
                           " messages per second");
     const std::string text = beast::buffers_to_string(buffer_.data());
     buffer_.consume(buffer_.size());
+    if (const std::optional<std::uint32_t> ack = parse_ack(text)) {
+      if (!acknowledge(*ack)) policy_close("ack: frame " + std::to_string(*ack) + " was not sent or was acknowledged");
+      return;
+    }
     const ServerBackend::Verdict v = server_.backend.on_message(text, server_.controls(this));
     if (!v.close_reason.empty()) return policy_close(v.close_reason);
     if (v.refused)
@@ -165,10 +199,11 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
     } else if (state_) {
       m = std::move(state_);
       state_.reset();
-    } else if (frame_) {
+    } else if (frame_ && in_flight_.size() < kFramesInFlight) {
       m = std::move(frame_);
       frame_.reset();
       text = false;
+      if (const std::optional<FrameHeader> h = read_frame_header(*m)) in_flight_.push_back(h->frame);
     } else {
       return;
     }
@@ -192,6 +227,7 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
   RateLimit rate_;
   std::deque<Message> notices_;
   Message state_, frame_;
+  std::deque<std::uint32_t> in_flight_;  // frames sent and not yet acknowledged, oldest first
   bool writing_ = false, closing_ = false, closed_ = false, policy_ = true;
   std::string close_reason_;
 };

@@ -4,9 +4,12 @@
 // GET /ws upgrades to a WebSocket. Every WebSocket client gets, newest first and never queued:
 //   - text: the latest state (ServerBackend::state_json, broadcast about 30 times a second),
 //     and short notices of its own ({"type":"role",...}, {"type":"refused",...});
-//   - binary: the latest head-camera frame (publish_frame); a client still sending an older
-//     frame gets the newest when it is ready: frames are dropped, not queued, so a slow client
-//     slows nobody else.
+//   - binary: the latest head-camera frame (publish_frame), at most two unacknowledged: the
+//     client answers each frame it has drawn or passed over with {"type":"ack","frame":N} (the
+//     one message the server reads itself, before the backend; an ack of a frame not in flight
+//     closes the connection). A client with two frames in flight gets the newest when it acks:
+//     frames are dropped, not queued, in the network or in the browser, so a slow client sees
+//     fresh frames and slows nobody else.
 // The first client controls, later ones watch (their commands are refused, not applied); when the
 // controller leaves, the longest-connected watcher takes over.
 // Bounds per connection: a message over max_message_bytes, a binary message, more than

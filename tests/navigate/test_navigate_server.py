@@ -47,8 +47,9 @@ class GoodClient(threading.Thread):
             while self.running:
                 op, data = self.ws.recv_data()
                 if op == websocket.ABNF.OPCODE_BINARY:
-                    h.frame_header(data)
+                    f = h.frame_header(data)
                     self.frames += 1
+                    self.ws.send(json.dumps({"type": "ack", "frame": f["frame"]}, separators=(",", ":")))
                 elif op == websocket.ABNF.OPCODE_TEXT:
                     m = json.loads(data)
                     if m["type"] == "state":
@@ -128,6 +129,7 @@ def main():
             ("an unknown type", lambda ws: ws.send(json.dumps({"type": "teleport"}))),
             ("an unknown key", lambda ws: ws.send(json.dumps({"type": "pause", "now": True}))),
             ("a binary message", lambda ws: ws.send_binary(b"\x00\x01\x02")),
+            ("an ack of a frame never sent", lambda ws: ws.send('{"type":"ack","frame":4000000000}')),
             ("a flood of 300 messages", flood),
         ]
         for what, send in cases:
@@ -166,6 +168,20 @@ def main():
         d1 = good.state["insertion_mm"]
         check(d1 - d0 >= 2.0 and good.state["last_seq"] == 8,
               f"the controller's push applies: depth {d0:.2f} -> {d1:.2f} mm, last_seq {good.state['last_seq']}")
+
+        # A client that acknowledges no frame gets two, then none until it does (none queue up).
+        import websocket
+        lazy = h.ws_connect(nav.ws_url)
+        t0, lazy_frames = time.time(), 0
+        lazy.settimeout(0.2)
+        while time.time() - t0 < 1.5:
+            try:
+                op, data = lazy.recv_data()
+                lazy_frames += op == websocket.ABNF.OPCODE_BINARY
+            except websocket.WebSocketTimeoutException:
+                pass
+        lazy.close()
+        check(lazy_frames == 2, f"a client that acknowledges nothing gets 2 frames in 1.5 s (got {lazy_frames})")
 
         # A newcomer watches; when the controller leaves it takes over.
         newcomer = GoodClient(nav.ws_url)
