@@ -52,10 +52,11 @@ target_compile_definitions(endoproto_navigate_server PRIVATE BOOST_ASIO_NO_DEPRE
 add_executable(endoproto-navigate main.cpp)
 target_link_libraries(endoproto-navigate PRIVATE endoproto_large_pages endoproto_navigate_server endoproto_cli)
 
-# The browser and server tests run the programs; build them first.
+# The program's own pieces are tested in tests/navigate/test_navigate_web.cpp. Deferred to the end
+# of the configuration, when the test targets exist.
 function(endoproto_navigate_test_links)
-  if(TARGET test_navigate_server)
-    target_link_libraries(test_navigate_server PRIVATE endoproto_navigate_server)
+  if(TARGET test_navigate_web)
+    target_link_libraries(test_navigate_web PRIVATE endoproto_navigate_server)
   endif()
 endfunction()
 cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL endoproto_navigate_test_links)
