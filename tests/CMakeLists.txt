@@ -16,6 +16,18 @@ target_precompile_headers(endoproto_test_pch PRIVATE
   <gtest/gtest.h> <Eigen/Core> <Eigen/Geometry> <algorithm> <cmath> <cstdio> <cstdlib> <filesystem>
   <fstream> <functional> <map> <numbers> <optional> <random> <sstream> <string> <vector>)
 
+# Sets `result` ON when every named target is configured (a build of some stages only,
+# ENDOPROTO_STAGES, leaves the tests that run the others out), OFF otherwise.
+function(endoproto_all_targets result)
+  set(all ON)
+  foreach(t ${ARGN})
+    if(NOT TARGET ${t})
+      set(all OFF)
+    endif()
+  endforeach()
+  set(${result} ${all} PARENT_SCOPE)
+endfunction()
+
 function(endoproto_gtest source)
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
@@ -86,14 +98,8 @@ endif()
 # Chromium through WebDriver (chromium-driver, python3-selenium; skipped when absent). Each makes
 # the s-tube sample's duct with the pipeline's first stages; the browser test replays its recorded
 # session with endoproto-simulate --replay, and runs alone (the browser's frame rate is checked).
-set(ENDOPROTO_NAVIGATE_PROGRAMS endoproto-navigate endoproto-phantom endoproto-devoxelise endoproto-centreline
-    endoproto-simulate)
-set(ENDOPROTO_HAVE_NAVIGATE ON)
-foreach(p ${ENDOPROTO_NAVIGATE_PROGRAMS})
-  if(NOT TARGET ${p})
-    set(ENDOPROTO_HAVE_NAVIGATE OFF)
-  endif()
-endforeach()
+endoproto_all_targets(ENDOPROTO_HAVE_NAVIGATE endoproto-navigate endoproto-phantom endoproto-devoxelise
+                      endoproto-centreline endoproto-simulate)
 if(ENDOPROTO_HAVE_NAVIGATE)
   foreach(t server browser)
     add_test(NAME navigate.${t} COMMAND ${ENDOPROTO_PEER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/navigate/test_navigate_${t}.py
@@ -147,14 +153,8 @@ endforeach()
 # Pipeline: the Makefile's dependency graph on the sample case (a real run, then make -q/-n), and
 # its report opened in headless Chromium (skipped when Chromium is absent). They need every
 # program, so a build of some stages only (ENDOPROTO_STAGES) leaves them out.
-set(ENDOPROTO_PIPELINE_PROGRAMS endoproto-phantom endoproto-convert endoproto-devoxelise endoproto-centreline
-    endoproto-simulate endoproto-optimise endoproto-render endoproto-slices)
-set(ENDOPROTO_HAVE_PIPELINE ON)
-foreach(p ${ENDOPROTO_PIPELINE_PROGRAMS})
-  if(NOT TARGET ${p})
-    set(ENDOPROTO_HAVE_PIPELINE OFF)
-  endif()
-endforeach()
+endoproto_all_targets(ENDOPROTO_HAVE_PIPELINE endoproto-phantom endoproto-convert endoproto-devoxelise
+                      endoproto-centreline endoproto-simulate endoproto-optimise endoproto-render endoproto-slices)
 if(ENDOPROTO_HAVE_PIPELINE)
   set(work ${CMAKE_BINARY_DIR}/tests/pipeline-work)
   add_test(NAME pipeline.make COMMAND ${ENDOPROTO_PEER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/test_pipeline_make.py

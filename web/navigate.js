@@ -103,9 +103,18 @@ async function drawWaiting() {
 
 const fmt = (v, digits, unit) => (v === null || v === undefined) ? '–' : `${v.toFixed(digits)} ${unit}`;
 
+// The readouts, the chart and the 3D view follow the state at most 10 times a second: each update
+// repaints part of the page, which without a GPU takes the time the head camera's frames need.
+const READOUT_PERIOD_MS = 100;
+let lastReadout = 0;
+
 function showState(s) {
   stats.state = s;
   stats.states += 1;
+  const now = performance.now();
+  if (now - lastReadout < READOUT_PERIOD_MS && !s.warning !== !stats.warningShown) return;
+  lastReadout = now;
+  stats.warningShown = s.warning;
   $('time').textContent = fmt(s.time_s, 2, 's') + (s.paused ? ' (paused)' : '');
   $('depth').textContent = fmt(s.insertion_mm, 1, 'mm') + (info ? ` of ${info.max_insertion_mm.toFixed(0)}` : '');
   $('speed').textContent = fmt(s.speed_mm_s, 1, 'mm/s');

@@ -63,8 +63,12 @@ void FrameStream::run() {
   long long version = -1;
   std::uint32_t frame = 0;
   Clock::time_point next = Clock::now();
+  std::uint64_t shown_seq = 0;
   while (!stop_) {
-    std::this_thread::sleep_until(next);
+    // The next frame at the period, or at once when a new command has been applied (the
+    // latency from a key press to its frame is what a user feels).
+    while (!stop_ && Clock::now() < next && source_.latest()->snapshot.last_seq == shown_seq)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     if (!wanted_()) {
       next = Clock::now() + period;
       version = -1;  // the first client gets a frame at once
@@ -73,6 +77,7 @@ void FrameStream::run() {
     // A new state, or a frame at least every half second so that a newcomer sees something.
     const std::shared_ptr<const PublishedState> s = source_.wait_newer(version, 0.5);
     if (stop_) break;
+    shown_seq = s->snapshot.last_seq;
     const Clock::time_point start = Clock::now();
     next = start + period;
     version = s->version;

@@ -1,7 +1,8 @@
 // The head camera, live: a thread that renders what the chain's head sees (stages/render Renderer
 // under its Headlight, over the duct's wall mesh) from the latest published state of a
 // RealtimeSession, encodes it as JPEG (OpenCV) in a frame message (frame_message.hpp) and hands
-// it to a sink (the server), at most max_fps frames a second and only when the state changed.
+// it to a sink (the server), at most max_fps frames a second and only when the state changed, but
+// at once (within a millisecond) when a new command has been applied.
 // The camera is the snapshot's head pose (render::head_pose's: at the head's distal face, looking
 // along its z axis, up its y axis), shifted by -wall_offset_mm in a moving duct: the mesh is the
 // duct as imaged, so the camera moves against the wall instead of the wall with it.

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <optional>
 #include <pthread.h>
+#include <unistd.h>
 #include <regex>
 
 #include "formats/centreline_io/centreline_io.hpp"
@@ -148,7 +149,9 @@ int main(int argc, char** argv) {
     const sigset_t signals = stop_signals();
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-    RealtimeSession live(session);
+    // A failure of the simulation thread (the recording cannot be written) ends the program as
+    // a signal would, with exit 1.
+    RealtimeSession live(session, [] { kill(getpid(), SIGTERM); });
     NavigationBackend backend(live, nav::session_limits(so), info_message(session, fo.width, fo.height),
                               mesh_message(mesh));
     ServerOptions sopt;
@@ -158,8 +161,10 @@ int main(int argc, char** argv) {
     std::optional<Server> server;
     try {
       server.emplace(backend, sopt);
+    } catch (const std::invalid_argument& e) {
+      throw cli::UsageError(e.what());
     } catch (const std::runtime_error& e) {
-      fail(listen, "--listen", e.what());
+      fail("--listen, --port", "address", e.what());
     }
     FrameStream frames(mesh, live, [&](std::shared_ptr<const std::string> f) {
       backend.count_frame();
@@ -176,6 +181,7 @@ int main(int argc, char** argv) {
     frames.stop();
     server->stop();
     live.stop();
+    if (const std::string f = live.failure(); !f.empty()) fail("session", "simulation", f);
     if (recorder) {
       recorder->finish();
       std::fprintf(stderr, "endoproto-navigate: session recorded in %s\n", record_dir.c_str());

@@ -13,7 +13,8 @@ double seconds(Clock::duration d) { return std::chrono::duration<double>(d).coun
 
 }  // namespace
 
-RealtimeSession::RealtimeSession(nav::Session& session) : session_(session) {
+RealtimeSession::RealtimeSession(nav::Session& session, std::function<void()> on_failure)
+    : session_(session), on_failure_(std::move(on_failure)) {
   publish(0.0, 0.0);
   thread_ = std::thread([this] { run(); });
 }
@@ -57,9 +58,27 @@ void RealtimeSession::publish(double lag_s, double run_time_s) {
   published_.notify_all();
 }
 
+void RealtimeSession::run() {
+  try {
+    run_clock();
+  } catch (const std::exception& e) {
+    {
+      std::lock_guard lock(mutex_);
+      failure_ = e.what();
+    }
+    published_.notify_all();
+    if (on_failure_) on_failure_();
+  }
+}
+
+std::string RealtimeSession::failure() const {
+  std::lock_guard lock(mutex_);
+  return failure_;
+}
+
 // The clock: `run_time` grows by the wall time of each slice while the session runs (not paused,
 // not diverged) and restarts at 0 with a reset, as the session's time does.
-void RealtimeSession::run() {
+void RealtimeSession::run_clock() {
   Clock::duration run_time{};
   Clock::time_point last = Clock::now();
   while (!stop_) {

@@ -2,12 +2,15 @@
 // simulated time follows the time spent running (pauses excluded; a reset starts it again at 0),
 // advanced in slices of about a millisecond, the commands applied between slices in the order
 // submitted. After every slice the state is published (latest(), under a mutex), so that readers
-// (the renderer, the server) never wait on a step.
+// (the renderer, the server) never wait on a step. An exception out of the session (its recorder
+// failing to write, say) stops the thread: failure() then holds its message and on_failure runs.
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <functional>
+#include <string>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -28,8 +31,9 @@ struct PublishedState {
 
 class RealtimeSession {
  public:
-  // `session` must outlive this object; its thread starts at once.
-  explicit RealtimeSession(nav::Session& session);
+  // `session` must outlive this object; its thread starts at once. `on_failure` runs on that
+  // thread after a failure (see above).
+  explicit RealtimeSession(nav::Session& session, std::function<void()> on_failure = {});
   ~RealtimeSession();  // stop()
   RealtimeSession(const RealtimeSession&) = delete;
   RealtimeSession& operator=(const RealtimeSession&) = delete;
@@ -42,12 +46,17 @@ class RealtimeSession {
   std::shared_ptr<const PublishedState> wait_newer(long long version, double timeout_s) const;
   // Stops and joins the thread (idempotent); the session then belongs to the caller again.
   void stop();
+  // Empty unless the thread stopped on an exception: its message. Thread-safe.
+  std::string failure() const;
 
  private:
   void run();
+  void run_clock();
   void publish(double lag_s, double run_time_s);
 
   nav::Session& session_;
+  std::function<void()> on_failure_;
+  std::string failure_;
   mutable std::mutex mutex_;
   mutable std::condition_variable published_;
   std::deque<nav::Command> pending_;

@@ -336,15 +336,15 @@ Server::Server(ServerBackend& backend, const ServerOptions& options)
     : impl_(std::make_unique<ServerState>(backend, options)) {
   beast::error_code ec;
   const net::ip::address address = net::ip::make_address(options.listen, ec);
-  if (ec) throw std::runtime_error("--listen: " + options.listen + ": not an IP address");
+  if (ec) throw std::invalid_argument("--listen: " + options.listen + " is not an IP address");
   const tcp::endpoint endpoint(address, options.port);
   impl_->acceptor.open(endpoint.protocol(), ec);
   if (!ec) impl_->acceptor.set_option(net::socket_base::reuse_address(true), ec);
   if (!ec) impl_->acceptor.bind(endpoint, ec);
   if (!ec) impl_->acceptor.listen(net::socket_base::max_listen_connections, ec);
   if (ec)
-    throw std::runtime_error("--listen, --port: cannot listen on " + options.listen + ":" +
-                             std::to_string(options.port) + ": " + ec.message());
+    throw std::runtime_error("cannot listen on " + options.listen + ":" + std::to_string(options.port) + ": " +
+                             ec.message());
 }
 
 Server::~Server() { stop(); }

@@ -63,7 +63,8 @@ struct ServerState;  // server.cpp's
 
 class Server {
  public:
-  // Binds the port (throws std::runtime_error naming the address when it cannot).
+  // Binds the port: std::invalid_argument for an address that is not one, std::runtime_error
+  // naming the address when it cannot be bound (in use, not this machine's).
   Server(ServerBackend& backend, const ServerOptions& options);
   ~Server();
   Server(const Server&) = delete;

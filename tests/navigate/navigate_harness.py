@@ -26,6 +26,23 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--window-size=1400,1100"]
 
 
+class Checks:
+    """Named checks, each printed ok or FAIL; finish() exits non-zero when any failed."""
+
+    def __init__(self):
+        self.failures = []
+
+    def __call__(self, ok, what):
+        print(("ok   " if ok else "FAIL ") + what)
+        if not ok:
+            self.failures.append(what)
+
+    def finish(self, success):
+        if self.failures:
+            sys.exit(f"{len(self.failures)} check(s) failed")
+        print(success)
+
+
 def make_inputs(bin_dir, work):
     """The s-tube case's grid, centreline and mesh in work/s-tube (make skips what is up to date)."""
     out = os.path.join(work, "s-tube")

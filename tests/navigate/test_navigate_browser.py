@@ -31,13 +31,7 @@ from urllib.parse import urlparse
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import navigate_harness as h  # noqa: E402
 
-failures = []
-
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
+check = h.Checks()
 
 
 def outside_requests(urls, port):
@@ -111,9 +105,11 @@ def main():
         a.key("3")
         a.wait("key 3 switches to agents", lambda: a.stats()["state"]["controller"] == "agents", 5)
         check(True, "keys 2 and 3 switch the controller to follow and agents")
-        if args.screenshot:
-            a.key(Keys.ARROW_UP, hold_s=1.0)
-            time.sleep(0.5)
+        if args.screenshot:  # deeper, into the bends, where the chain presses on the wall
+            a.driver.execute_script("window.navSend({type: 'push', speed_mm_s: 10});")
+            time.sleep(2.5)
+            a.driver.execute_script("window.navSend({type: 'push', speed_mm_s: 0});")
+            time.sleep(1.0)
             save_screenshot(a, args.screenshot)
 
         b = h.Browser()
@@ -146,9 +142,7 @@ def main():
     if r.returncode == 0:
         check(filecmp.cmp(recorded, replayed, shallow=False),
               f"the replayed trajectory equals the recorded one byte for byte ({os.path.getsize(recorded)} bytes)")
-    if failures:
-        sys.exit(f"{len(failures)} check(s) failed")
-    print("endoproto-navigate works in Chromium")
+    check.finish("endoproto-navigate works in Chromium")
 
 
 if __name__ == "__main__":

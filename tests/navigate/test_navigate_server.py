@@ -19,13 +19,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import navigate_harness as h  # noqa: E402
 
-failures = []
-
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
+check = h.Checks()
 
 
 class GoodClient(threading.Thread):
@@ -197,9 +191,7 @@ def main():
     finally:
         rc = nav.stop()
     check(rc == 0, f"SIGINT ends the program with exit 0 (got {rc}): {nav.stderr.strip()[-300:]}")
-    if failures:
-        sys.exit(f"{len(failures)} check(s) failed")
-    print("endoproto-navigate's server survived every bad client")
+    check.finish("endoproto-navigate's server survived every bad client")
 
 
 if __name__ == "__main__":
