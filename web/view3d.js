@@ -33,15 +33,25 @@ export class DuctView {
       this.renderer = null;
       return;
     }
-    this.maxFps = isSoftware(this.renderer) ? MAX_FPS_SOFTWARE : MAX_FPS;
-    if (this.maxFps === MAX_FPS_SOFTWARE) this.renderer.setPixelRatio(0.5);
+    this.software = isSoftware(this.renderer);
+    this.maxFps = this.software ? MAX_FPS_SOFTWARE : MAX_FPS;
+    if (this.software) this.renderer.setPixelRatio(0.5);
     this.renderer.setSize(container.clientWidth, container.clientHeight);
-    container.appendChild(this.renderer.domElement);
+    // With a software renderer the page shows a 2D copy of each drawing: the browser's compositor
+    // would otherwise read the WebGL canvas back at every repaint of the page (every camera frame).
+    this.shown = this.renderer.domElement;
+    if (this.software) {
+      this.shown = document.createElement('canvas');
+      this.shown.style.width = '100%';
+      this.shown.style.height = '100%';
+      this.copy = this.shown.getContext('2d');
+    }
+    container.appendChild(this.shown);
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0x1b1f24);
     this.camera = new THREE.PerspectiveCamera(45, container.clientWidth / container.clientHeight, 0.5, 5000);
     this.camera.up.set(0, 0, 1);  // LPS: superior up
-    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls = new OrbitControls(this.camera, this.shown);
     this.scene.add(new THREE.AmbientLight(0xffffff, 0.6));
     const sun = new THREE.DirectionalLight(0xffffff, 1.2);
     sun.position.set(-1, -2, 3);
@@ -67,6 +77,14 @@ export class DuctView {
       this.scheduled = false;
       this.lastDraw = performance.now();
       this.renderer.render(this.scene, this.camera);
+      if (this.copy) {
+        const from = this.renderer.domElement;
+        if (this.shown.width !== from.width || this.shown.height !== from.height) {
+          this.shown.width = from.width;
+          this.shown.height = from.height;
+        }
+        this.copy.drawImage(from, 0, 0);
+      }
     }), wait);
   }
 
