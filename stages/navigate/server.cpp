@@ -162,15 +162,17 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
 
   void on_message() {
     if (!ws_.got_text()) return policy_close("binary messages are not accepted");
-    if (!rate_.admit(monotonic_s()))
-      return policy_close("more than " + std::to_string(static_cast<int>(server_.options.messages_per_second)) +
-                          " messages per second");
     const std::string text = beast::buffers_to_string(buffer_.data());
     buffer_.consume(buffer_.size());
+    // Acks are bounded by the frames sent (an ack of a frame not in flight closes), not by the
+    // rate: at --max-fps above 100 they would exceed it.
     if (const std::optional<std::uint32_t> ack = parse_ack(text)) {
       if (!acknowledge(*ack)) policy_close("ack: frame " + std::to_string(*ack) + " was not sent or was acknowledged");
       return;
     }
+    if (!rate_.admit(monotonic_s()))
+      return policy_close("more than " + std::to_string(static_cast<int>(server_.options.messages_per_second)) +
+                          " messages per second");
     const ServerBackend::Verdict v = server_.backend.on_message(text, server_.controls(this));
     if (!v.close_reason.empty()) return policy_close(v.close_reason);
     if (v.refused)
