@@ -14,6 +14,7 @@
 #include "stages/render/head_camera.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "tests/navigate/navigate_ducts.hpp"
+#include "tests/support/sanitizers.hpp"
 
 using namespace endoproto;
 using namespace endoproto::nav;
@@ -363,6 +364,8 @@ TEST(Session, RunsFasterThanRealTimeWithContact) {
     std::printf("[rate %s] %ld steps in %.3f s: %.0f steps/s, %.1f x real time; max link force %.4f N\n",
                 controller_name(n), s.step(), wall_s, s.step() / wall_s, s.time_s() / wall_s, max_force);
     EXPECT_GT(max_force, 0.0);
+#if !ENDOPROTO_TEST_ASAN  // the sanitizers slow the step some thirtyfold
     EXPECT_GT(s.time_s() / wall_s, 10.0);
+#endif
   }
 }
