@@ -82,7 +82,8 @@ foreach(dir ${ENDOPROTO_STAGE_TEST_DIRS})
   endif()
 endforeach()
 
-# The navigation session's core (stages/navigate, library endoproto_navigate_core): its tests
+# The live session (stages/simulate/live_session) and the navigation core over it (stages/navigate,
+# library endoproto_navigate_core): their tests
 # make their ducts with the phantom library and check the session against the renderer's
 # kinematics and program.
 if(TARGET endoproto_navigate_core AND TARGET endoproto_phantom AND TARGET endoproto_render)

@@ -13,7 +13,7 @@
 #include <string>
 #include <string_view>
 
-#include "stages/navigate/command.hpp"
+#include "stages/simulate/live_command.hpp"
 
 namespace endoproto::nav {
 

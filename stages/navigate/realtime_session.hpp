@@ -15,7 +15,7 @@
 #include <mutex>
 #include <thread>
 
-#include "stages/navigate/session.hpp"
+#include "stages/simulate/live_session.hpp"
 
 namespace endoproto::navigate {
 

@@ -12,13 +12,6 @@ namespace endoproto::nav {
 
 namespace fs = std::filesystem;
 
-void write_session_trajectory(const fs::path& out, const Session& session) {
-  const ChainTrajectory& t = session.trajectory();
-  if (file_extension(out) == ".vtp") write_trajectory_vtp(out, t, sim::trajectory_joint_points_mm(session.model(), t));
-  else if (file_extension(out) == ".csv") write_trajectory_csv(out, t);
-  else fail(out.string(), "--out", "the trajectory is written as .csv or .vtp");
-}
-
 static fs::path absolute_path(const fs::path& p) {
   if (p.empty()) return p;
   std::error_code ec;

@@ -7,7 +7,7 @@
 //   DIR/trajectory.vtp   endoproto-simulate writes them (write_trajectory_csv / _vtp), rewritten
 //                        atomically every rewrite_period_s of wall-clock time and at finish()
 //   DIR/trajectory-K.csv, .vtp  segment K (1, 2, ...) ended by the K-th Reset, written then
-// A replay of commands.jsonl (replay.hpp) gives the last segment's trajectory byte for byte.
+// A replay of commands.jsonl (stages/simulate/session_replay.hpp) gives the last segment's trajectory byte for byte.
 // The recorder writes from the session's thread, as an observer: a write that fails throws
 // FormatError out of Session::apply or advance_*. A rewrite blocks that thread for two atomic
 // writes (each fsync'ed) of the whole segment (tests/navigate/test_replay.cpp prints its
@@ -19,13 +19,10 @@
 #include <optional>
 
 #include "formats/navigation_log.hpp"
-#include "stages/navigate/session.hpp"
+#include "stages/simulate/live_session.hpp"
+#include "stages/simulate/session_replay.hpp"
 
 namespace endoproto::nav {
-
-// The trajectory of the session's current segment as out's extension asks (.csv or .vtp, the
-// .vtp with the links' geometry from the session's placed model), atomically.
-void write_session_trajectory(const std::filesystem::path& out, const Session& session);
 
 class Recorder final : public SessionObserver {
  public:

@@ -17,18 +17,17 @@ target_include_directories(endoproto_simulate PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(endoproto_simulate PUBLIC endoproto_formats Eigen3::Eigen PRIVATE fcl)
 endoproto_solver_lto_objects(endoproto_simulate)
 
+# The live session: a duct run driven by commands as they arrive (endoproto-navigate's core) and
+# its replay from a recorded log (endoproto-simulate --replay).
+add_library(endoproto_live_session STATIC live_command.cpp live_session.cpp session_replay.cpp)
+target_link_libraries(endoproto_live_session PUBLIC endoproto_simulate endoproto_formats Eigen3::Eigen)
+
 # The PNG snapshots (--frames) are the program's, so the library stays free of OpenCV. They are
 # drawn with OpenCV and encoded by formats/png_encode: OpenCV's codec library would load over a
 # hundred shared libraries (through GDAL) at every start, 0.13 s of a short run.
 add_executable(endoproto-simulate main.cpp snapshots.cpp duct_series.cpp)
-target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_moving_duct endoproto_cli nlohmann_json::nlohmann_json
+target_link_libraries(endoproto-simulate PRIVATE endoproto_large_pages endoproto_simulate endoproto_live_session endoproto_moving_duct endoproto_cli nlohmann_json::nlohmann_json
                       opencv_core opencv_imgproc)
-# --replay runs a recorded navigation session (stages/navigate, configured before this folder);
-# a build of selected stages without navigate (ENDOPROTO_STAGES) has no --replay.
-if(TARGET endoproto_navigate_core)
-  target_link_libraries(endoproto-simulate PRIVATE endoproto_navigate_core)
-  target_compile_definitions(endoproto-simulate PRIVATE ENDOPROTO_SIMULATE_REPLAY=1)
-endif()
 endoproto_solver_lto_program(endoproto-simulate)
 
 # The CLI test runs the executable: build it first. Deferred to the end of the configuration,

@@ -23,9 +23,7 @@
 #include "stages/common/points_arg.hpp"
 #include "stages/common/triple.hpp"
 #include "stages/simulate/duct_series.hpp"
-#if ENDOPROTO_SIMULATE_REPLAY
-#include "stages/navigate/replay.hpp"
-#endif
+#include "stages/simulate/session_replay.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "stages/simulate/moving_wall.hpp"
 #include "stages/simulate/snapshots.hpp"
@@ -167,7 +165,6 @@ int main(int argc, char** argv) {
   auto* step_opt = app.add_option("--step-order", step_order, "Figure 4 experiment: order every joint DEG at t = 0");
   step_opt->excludes("--grid")->excludes("--centreline")->excludes("--gravity")->excludes("--insertion-force")
       ->excludes(target_opt)->excludes(motion_opt);
-#if ENDOPROTO_SIMULATE_REPLAY
   std::string replay_path;
   auto* replay_opt = app.add_option(
       "--replay", replay_path,
@@ -180,7 +177,6 @@ int main(int argc, char** argv) {
       ->excludes(speed_opt)->excludes("--insertion-force")->excludes("--gravity")->excludes(depth_opt)
       ->excludes(target_opt)->excludes("--dt")->excludes("--integrator")->excludes("--quiet-step")
       ->excludes("--sample-period")->excludes("--report")->excludes("--frames");
-#endif
   endoproto::cli::CommonFlags common;
   endoproto::cli::add_common_flags(app, common);
 
@@ -206,7 +202,6 @@ int main(int argc, char** argv) {
     if (!(dt >= 0.0) || !std::isfinite(dt)) throw endoproto::cli::UsageError("--dt: must be a finite positive step");
     if (quiet_step && (!(*quiet_step >= 0.0) || !std::isfinite(*quiet_step) || *quiet_step > 1.0))
       throw endoproto::cli::UsageError("--quiet-step: must be a finite step between 0 and 1 s");
-#if ENDOPROTO_SIMULATE_REPLAY
     if (replay_opt->count()) {
       nav::ReplayFiles files;
       if (!grid_path.empty()) files.grid = grid_path;
@@ -216,7 +211,6 @@ int main(int argc, char** argv) {
       nav::replay_log_file(replay_path, files, out_path);
       return 0;
     }
-#endif
     if (design_path.empty()) throw endoproto::cli::UsageError("--design: required unless --replay is given");
     const std::optional<std::filesystem::path> report =
         report_path.empty() ? std::nullopt : std::optional<std::filesystem::path>(report_path);

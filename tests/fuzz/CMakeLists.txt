@@ -17,7 +17,7 @@ endforeach()
 # its two sources are built into the harness, since the fuzz build configures no stage.
 if(TARGET fuzz_client_message)
   target_sources(fuzz_client_message PRIVATE ${PROJECT_SOURCE_DIR}/stages/navigate/messages.cpp
-                                             ${PROJECT_SOURCE_DIR}/stages/navigate/command.cpp)
+                                             ${PROJECT_SOURCE_DIR}/stages/simulate/live_command.cpp)
 endif()
 add_custom_target(fuzz_harnesses DEPENDS ${ENDOPROTO_FUZZ_TARGETS})
 

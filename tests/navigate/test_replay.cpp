@@ -18,7 +18,7 @@
 #include "formats/mesh_io/mesh_io.hpp"
 #include "formats/trajectory_io.hpp"
 #include "stages/navigate/recorder.hpp"
-#include "stages/navigate/replay.hpp"
+#include "stages/simulate/session_replay.hpp"
 #include "tests/navigate/navigate_ducts.hpp"
 #include "tests/stages/render/render_test_support.hpp"
 #include "tests/support/process.hpp"

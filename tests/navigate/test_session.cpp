@@ -1,4 +1,4 @@
-// The live navigation session (stages/navigate/session.hpp) on analytic ducts: standing still,
+// The live navigation session (stages/simulate/live_session.hpp) on analytic ducts: standing still,
 // the pushed insertion against its closed form, the insertion's bounds, follow against a duct run
 // (an independent loop over the same simulator), manual bending, divergence, reset, and the
 // step rate on the S-tube case's duct with contact (printed).
@@ -10,7 +10,7 @@
 #include <numbers>
 
 #include "formats/error.hpp"
-#include "stages/navigate/session.hpp"
+#include "stages/simulate/live_session.hpp"
 #include "stages/render/head_camera.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "tests/navigate/navigate_ducts.hpp"

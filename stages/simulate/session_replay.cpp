@@ -1,13 +1,22 @@
-#include "stages/navigate/replay.hpp"
+#include "stages/simulate/session_replay.hpp"
 
 #include "formats/centreline_io/centreline_io.hpp"
 #include "formats/distance_grid_io.hpp"
 #include "formats/error.hpp"
 #include "formats/file_io.hpp"
 #include "formats/frame.hpp"
-#include "stages/navigate/recorder.hpp"
+#include "formats/trajectory_io.hpp"
+#include "formats/trajectory_vtp.hpp"
+#include "stages/simulate/trajectory_geometry.hpp"
 
 namespace endoproto::nav {
+
+void write_session_trajectory(const std::filesystem::path& out, const Session& session) {
+  const ChainTrajectory& t = session.trajectory();
+  if (file_extension(out) == ".vtp") write_trajectory_vtp(out, t, sim::trajectory_joint_points_mm(session.model(), t));
+  else if (file_extension(out) == ".csv") write_trajectory_csv(out, t);
+  else fail(out.string(), "--out", "the trajectory is written as .csv or .vtp");
+}
 
 void replay_commands(Session& session, const NavigationLog& log, std::string_view where) {
   for (std::size_t i = 0; i < log.commands.size(); ++i) {

@@ -9,7 +9,7 @@
 #include <string>
 
 #include "formats/navigation_log.hpp"
-#include "stages/navigate/session.hpp"
+#include "stages/simulate/live_session.hpp"
 
 namespace endoproto::nav {
 
@@ -21,6 +21,10 @@ void replay_commands(Session& session, const NavigationLog& log, std::string_vie
 // motion, which must outlive the result.
 SessionInputs replay_inputs(const NavigationLog& log, const DistanceGrid& grid, const Centreline& centreline,
                             const DuctMotion* motion);
+
+// The trajectory of the session's current segment as out's extension asks (.csv or .vtp, the
+// .vtp with the links' geometry from the session's placed model), atomically.
+void write_session_trajectory(const std::filesystem::path& out, const Session& session);
 
 // endoproto-simulate --replay: the inputs named by the log's settings line unless given here.
 struct ReplayFiles {

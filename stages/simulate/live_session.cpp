@@ -1,4 +1,4 @@
-#include "stages/navigate/session.hpp"
+#include "stages/simulate/live_session.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -47,7 +47,7 @@
 #include "formats/distance_grid.hpp"
 #include "formats/duct_motion.hpp"
 #include "formats/trajectory.hpp"
-#include "stages/navigate/command.hpp"
+#include "stages/simulate/live_command.hpp"
 #include "stages/simulate/duct_run.hpp"
 #include "stages/simulate/model_from_design.hpp"
 

@@ -1,4 +1,4 @@
-#include "stages/navigate/command.hpp"
+#include "stages/simulate/live_command.hpp"
 
 namespace endoproto::nav {
 
