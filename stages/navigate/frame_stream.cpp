@@ -69,9 +69,14 @@ void FrameStream::run() {
     // latency from a key press to its frame is what a user feels).
     while (!stop_ && Clock::now() < next && source_.latest()->snapshot.last_seq == shown_seq)
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    if (!wanted_()) {
+    const Demand demand = wanted_();
+    if (demand == Demand::None) {
       next = Clock::now() + period;
       version = -1;  // the first client gets a frame at once
+      continue;
+    }
+    if (demand == Demand::Busy) {  // look again soon: a client's ack makes it ready
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
       continue;
     }
     // A new state, or a frame at least every half second so that a newcomer sees something.

@@ -37,8 +37,10 @@ render::Camera snapshot_camera(const nav::Snapshot& s, double fov_deg);
 class FrameStream {
  public:
   using Sink = std::function<void(std::shared_ptr<const std::string>)>;
-  // Whether anyone wants frames now (no client: nothing is rendered).
-  using Wanted = std::function<bool()>;
+  // Who wants frames now: nobody (no client), nobody yet (every client still has frames to draw:
+  // a frame rendered now would be dropped), or a client ready for one. Only then is one rendered.
+  enum class Demand { None, Busy, Ready };
+  using Wanted = std::function<Demand()>;
   // Builds the renderer over `mesh` (FormatError naming `where` for an unusable mesh or option)
   // and starts the thread.
   FrameStream(const SurfaceMesh& mesh, const RealtimeSession& source, Sink sink, Wanted wanted,

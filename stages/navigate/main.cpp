@@ -169,7 +169,10 @@ int main(int argc, char** argv) {
     FrameStream frames(mesh, live, [&](std::shared_ptr<const std::string> f) {
       backend.count_frame();
       server->publish_frame(std::move(f));
-    }, [&] { return server->client_count() > 0; }, fo, mesh_path);
+    }, [&] {
+      if (server->client_count() == 0) return FrameStream::Demand::None;
+      return server->ready_client_count() > 0 ? FrameStream::Demand::Ready : FrameStream::Demand::Busy;
+    }, fo, mesh_path);
     server->start();
     std::printf("endoproto-navigate: open http://%s:%u/\n", listen == "0.0.0.0" ? "127.0.0.1" : listen.c_str(),
                 static_cast<unsigned>(server->port()));

@@ -70,6 +70,9 @@ struct ServerState {
   // Clients in the order they connected: the first controls. Touched on the I/O thread only.
   std::vector<std::shared_ptr<WsClient>> clients;
   std::atomic<int> client_count{0};
+  // Clients that would take a frame now (none pending, fewer than kFramesInFlight unacknowledged):
+  // the head camera renders only for them.
+  std::atomic<int> ready_clients{0};
   mutable std::mutex counters_mutex;
   ServerCounters counters;
 
@@ -99,6 +102,7 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
     ws_.async_accept(request, [self = shared_from_this()](beast::error_code ec) {
       if (ec) return;
       self->server_.add(self);
+      self->update_ready();
       self->read();
     });
   }
@@ -152,6 +156,7 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
         } else {
           self->server_.remove(self.get());
           self->closing_ = true;
+          self->update_ready();
         }
         return;
       }
@@ -184,7 +189,20 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
     close(std::move(reason));
   }
 
+  // Whether this client would take a frame now, kept in the server's count of such clients.
+  void update_ready() {
+    const bool r = !closing_ && !frame_ && in_flight_.size() < kFramesInFlight;
+    if (r == ready_) return;
+    ready_ = r;
+    server_.ready_clients += r ? 1 : -1;
+  }
+
   void write_next() {
+    write_one();
+    update_ready();
+  }
+
+  void write_one() {
     if (writing_ || closed_) return;
     if (closing_) {
       closed_ = true;
@@ -216,6 +234,7 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
       if (ec) {
         self->server_.remove(self.get());
         self->closing_ = self->closed_ = true;
+        self->update_ready();
         return;
       }
       if (!text) self->server_.count(&ServerCounters::frames_sent);
@@ -230,6 +249,7 @@ class WsClient : public std::enable_shared_from_this<WsClient> {
   std::deque<Message> notices_;
   Message state_, frame_;
   std::deque<std::uint32_t> in_flight_;  // frames sent and not yet acknowledged, oldest first
+  bool ready_ = false;                    // counted in server_.ready_clients
   bool writing_ = false, closing_ = false, closed_ = false, policy_ = true;
   std::string close_reason_;
 };
@@ -384,6 +404,8 @@ void Server::publish_frame(std::shared_ptr<const std::string> message) {
 }
 
 int Server::client_count() const { return impl_->client_count; }
+
+int Server::ready_client_count() const { return impl_->ready_clients; }
 
 ServerCounters Server::counters() const {
   std::lock_guard lock(impl_->counters_mutex);

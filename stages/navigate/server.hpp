@@ -83,6 +83,8 @@ class Server {
   ServerCounters counters() const;
   // WebSocket clients connected now. Thread-safe.
   int client_count() const;
+  // Of them, those that would take a frame now (none waiting, fewer than two unacknowledged).
+  int ready_client_count() const;
 
  private:
   std::unique_ptr<ServerState> impl_;
