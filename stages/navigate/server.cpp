@@ -322,7 +322,13 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
 void ServerState::accept() {
   acceptor.async_accept(net::make_strand(io), [this](beast::error_code ec, tcp::socket socket) {
     if (!running) return;
-    if (!ec) std::make_shared<HttpConnection>(*this, std::move(socket))->read();
+    if (!ec) {
+      // Small messages (a state, a frame's last segment) must not wait for the peer's delayed
+      // acknowledgement of the previous one (Nagle's algorithm: up to 40 ms on Linux).
+      beast::error_code nodelay_ec;
+      socket.set_option(tcp::no_delay(true), nodelay_ec);
+      std::make_shared<HttpConnection>(*this, std::move(socket))->read();
+    }
     accept();
   });
 }
