@@ -70,16 +70,14 @@ async function drawWaiting() {
     const { header, blob, received } = waitingFrame;
     waitingFrame = null;
     try {
-      const image = new Image();
-      const url = URL.createObjectURL(blob);
-      image.src = url;
-      await image.decode();
-      URL.revokeObjectURL(url);
+      // Decoded off the main thread, which the page's other drawing keeps busy.
+      const image = await createImageBitmap(blob);
       if (cameraCanvas.width !== header.width || cameraCanvas.height !== header.height) {
         cameraCanvas.width = header.width;
         cameraCanvas.height = header.height;
       }
       cameraContext.drawImage(image, 0, 0);
+      image.close();
       // A command's latency: from its sending to the drawing of the first frame that shows it.
       const drawn = performance.now();
       stats.drawMs += drawn - received;  // from the frame's arrival to its drawing
