@@ -1,38 +1,18 @@
-// A live navigation session: the chain pushed into a duct as a duct run sets it up
-// (stages/simulate/duct_run.hpp: duct_entry, place_at_entry, the introducer), driven by commands
-// (command.hpp) that arrive while it runs, in fixed steps of the implicit integrator so that a
-// step is the unit of time and a replay of the logged commands at their step indices is exact.
-//
-// - Base: driven at the speed of the last Push (BaseDrive::Speed, ramped with the half-cosine over
-//   insertion_ramp_s from the current speed), 0 at the start. A new Push clears a stall (a drive
-//   force beyond the design's max_insertion_force_N ramps the speed to 0, see simulator.hpp).
-// - Insertion bounds: [0, max_insertion_mm()], the smaller of the chain's length and the duct's
-//   longest path from the source. Moving towards a bound, the speed is ramped to 0 once the
-//   ramp's stopping distance and a step's travel (|v| (insertion_ramp_s / 2 + dt)) reach it, so
-//   the base stops at the bound or just short of it (within two steps' travel, 2 |v| dt: 0.02 mm
-//   at 20 mm/s, in the tests) and is held there. A new Push re-arms the check: one further out
-//   moves the base by at most that again before it stops.
-// - Controllers, switched live (orders refreshed every control_period_s):
-//   Passive  no power at all;
-//   Follow   follow_orders on the path to the target if one is given, else the farthest path;
-//   Agents   AgentsController on the sensed contact forces, joints in the introducer undriven;
-//   Manual   the head's joints (the last joint about x, the last about y) get orders that move towards
-//            bend * limit at most bend_rate_per_s limits per second; the other joints follow the
-//            path the head's tip traced (follow-the-leader): the tip's position is recorded at
-//            every 0.5 mm of insertion, so that the path's arc is the insertion at which the tip
-//            was there, and follow_orders runs on it; pulling back drops the path beyond the
-//            insertion, so pushing again traces a new one. Switching to Manual starts the head's
-//            orders from the joints' angles. A Bend is kept under the other controllers and
-//            steers once Manual is chosen.
-// - Pause: advance does nothing until Resume (time stands still). Reset: back to the initial
-//   state at time 0, step 0, standing, controller Passive, bend 0, not paused, error cleared;
-//   the trajectory restarts (an observer sees the Reset before it takes effect, with the ended
-//   segment's trajectory); the log keeps every command.
-// - Divergence (SimulationError) is caught: snapshot().error holds its message and the session
-//   stands still until Reset; a command other than Reset is logged (and its seq echoed) but
-//   changes nothing.
-// - Trajectory samples as duct runs take them: after step 1, then every sample_period_s.
-// Not thread-safe: one thread applies, advances and reads.
+// A live session: the chain pushed into a duct as a duct run sets it up (duct_run.hpp: entry,
+// introducer), driven by commands (live_command.hpp) as they arrive, in fixed steps of the
+// implicit integrator, so that a replay of the logged commands at their step indices is exact.
+// - Push sets the base's speed (BaseDrive::Speed, ramped; 0 at the start), negative pulls; the
+//   insertion stays in [0, max_insertion_mm()] (the chain's length or the duct's longest path
+//   from the source, the smaller), the speed ramped to 0 as it nears a bound. A Push clears a
+//   stall.
+// - Controllers switch live: Passive, Follow (to the target, else the farthest path), Agents (as
+//   duct runs), Manual: Bend moves the orders of the head's last two joints (about x and y)
+//   towards bend * limit at bend_rate_per_s; the joints behind follow the path the tip traced
+//   (recorded every 0.5 mm of insertion, cut back when pulled); the head's orders start from its
+//   joints' angles.
+// - Pause stops time until Resume; Reset returns to time 0, standing, Passive; the trajectory
+//   restarts (trajectory samples as duct runs take them). A divergence is kept in snapshot().error and the session stands still until Reset.
+// Units: mm, s, N, rad; frame LPS. Not thread-safe: one thread applies, advances and reads.
 #pragma once
 
 #include <Eigen/Core>

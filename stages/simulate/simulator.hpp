@@ -26,53 +26,26 @@
 // to the commanded one with a half-cosine over `insertion_ramp_s`, so the acceleration stays
 // bounded), or pushed by a force. A prescribed drive whose force exceeds max_insertion_force_N
 // stalls: its speed ramps to zero and the stall time is kept.
-// Integrators: RK4 is SimulationOptions' default (and --step-order's); duct runs use Implicit.
-// The stiffest modes (contact points, joint stops, light head links) are undamped or lightly
-// damped oscillations; the classical RK4's stability region holds
-// the imaginary axis up to |omega dt| = 2.8, while Heun's RK2 has no part of the imaginary axis
-// and slowly amplifies every undamped mode, so RK2 needs a smaller step for the same run.
-// SemiImplicit: first order, for chains of light links whose sheath damping makes the explicit
-// schemes stiff (real eigenvalue c / I of a link of a few milligram-square-centimetres): joint
-// damping is taken implicitly, (M + h C) qdd = tau(q, qd) - bias through ABA with an armature
-// h C, then qd += h qdd, q += h qd (symplectic Euler), temperatures by explicit Euler. Springs
-// (sheath, stops, SMA, contact) stay explicit, stable for omega h < 2.
-// Implicit: linearly implicit (Rosenbrock-Euler) in the velocities, first order, the default of
-// duct runs. Every spring and damper is linearised at the step's start: K = -df/dq and
-// D = -df/dqd from the sheath, the stops, the taut SMA springs (a^2 k(xi)), the contact points
-// (dfn/ddelta n n^T and dfn/ddelta_dot n n^T, and the regularised friction's velocity
-// derivative at a fixed normal force) and the link-versus-link pairs (each link as if the other
-// stood still); then (M + h D + h^2 K) dv = h (f - h K qd), qd += dv, q += h qd, temperatures
-// by explicit Euler. The matrix is solved in O(N) by the articulated-body recursions with the
-// body matrices I + h D_b + h^2 K_b (dynamics.hpp, solve_joint_space), so a step costs about one
-// derivative evaluation plus one ABA, and the penalty contact's stiff modes (n k / m of a light
-// link, c n / m) no longer bound the step. Its step, 5e-4 s (implicit_time_step), is set by
-// accuracy against RK4 at its stable step (2e-5 s), measured by scripts/study-step on the sample
-// cases' runs (aorta and S-tube, 10 links, each controller) and the benchmark's (aorta, 31
-// links): the depth reached is the same, joint angles stay within 0.06 to 2.8 degrees of the
-// reference (the aorta's chain slides along the wall, where small differences grow), the
-// deviation from the centreline within 6 %; the contact forces of these runs are light brief
-// touches (peaks of 3 to 50 mN), and the scheme damps them: peak force 4 to 66 % off, mean
-// force and impulse 0.2 to 68 % off. Halving the step (2.5e-4 s) brings the forces within
-// 23 %; doubling it (1e-3 s) takes them up to 88 %. The same one-stage scheme with the matrix
-// M + g h D + g^2 h^2 K and q += h (qd + g dv) at g = 1/2 (the linearised trapezoid, second
-// order, A- but not L-stable) was measured too: closer at 5e-4 s on most figures (joint angles
-// within 0.05 to 1.1 degrees, forces 0.01 to 79 %), but at 1e-3 s no better than this scheme
-// at 5e-4 s (peak forces up to 112 %), so it would not buy the larger step. The lightly damped
-// oscillations of the Figure 4 experiment are damped by the scheme; --step-order keeps RK4.
+// Integrators (SimulationOptions::integrator; duct runs use Implicit):
+//   RK4           classical, the default; stable for undamped modes up to |omega dt| = 2.8 (RK2
+//                 amplifies every undamped mode and needs a smaller step).
+//   SemiImplicit  first order: joint damping implicit through ABA with an armature h C, then
+//                 symplectic Euler; springs explicit (stable for omega h < 2).
+//   Implicit      linearly implicit (Rosenbrock-Euler) in the velocities, first order: every
+//                 spring and damper (sheath, stops, taut SMA springs, contact points with their
+//                 regularised friction, link pairs) linearised at the step's start into K and D,
+//                 then (M + h D + h^2 K) dv = h (f - h K qd), qd += dv, q += h qd, solved in O(N)
+//                 by the articulated-body recursions (dynamics.hpp, solve_joint_space), so the
+//                 penalty contact's stiff modes no longer bound the step. Its step,
+//                 implicit_time_step (5e-4 s), is set by accuracy against RK4 (scripts/study-step;
+//                 the figures are in the README); it damps light brief touches.
 // Quiet steps (quiet_step_s, advance()): where nothing is near a wall or another link, no joint
 // is driven and the accelerations change slowly, a step may span several dt_s. The broad
-// phases' clearance (ContactSummary::clearance_m, SelfCollisionSummary::clearance_m) bounds how
-// far any point may move before it can touch; a long step is taken only if the fastest
-// material point covers less than that, so contact always begins within a step of dt_s. The
-// error bounds compare 1/2 h^2 times the change of the accelerations (and temperature rates)
-// over the last two steps with quiet_velocity_tolerance_rad_s (and _temperature_tolerance_C).
-// The insertion's speed ramp and a driven joint (its servo samples every dt_s) take steps of
-// dt_s. Measured by scripts/study-step with quiet steps of up to 2.5e-3, 4e-3 and 5e-3 s (the
-// duct runs' default, quiet_time_step): every figure of every case and controller is the fixed
-// steps' to the four digits printed (the passive pushes' peak force to 1e-10 relative), but
-// one: the aorta passive run's deviation from the centreline, 5.57 % off RK4 instead of 5.62 %.
-// The benchmark's passive push takes 2319 steps instead of 5000 at 5e-3 s (2583 at 2.5e-3 s);
-// follow and agents drive their joints and gain nothing.
+// phases' clearance bounds how far any point may move before it can touch: a long step is taken
+// only if the fastest material point covers less than that, so contact always begins within a
+// step of dt_s; the local error bounds compare 1/2 h^2 times the change of the accelerations
+// (and temperature rates) over the last two steps with quiet_velocity_tolerance_rad_s (and
+// _temperature_tolerance_C). The insertion's speed ramp and a driven joint take steps of dt_s.
 // Link-versus-link collision (self_collision.hpp) adds its pair forces when the model enables it.
 // Divergence (non-finite state, kinetic energy beyond that of the whole chain moving at
 // max_speed_m_s, a contact point deeper than the link radius, two links overlapping by more than
